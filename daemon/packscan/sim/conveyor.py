@@ -3,8 +3,9 @@
 Time ``t`` is in seconds on the simulation's own clock (starting at 0); positions in mm
 in the belt frame (+x travel, the station centred on x = 0). Parts are generated lazily
 in arrival order, deterministically for a seed: SKU drawn by weight, lateral offset and
-yaw jitter, spacing either a gap between parts (trailing to leading edge) or a fixed
-pitch set by a rate. The photo-eye at ``photo_eye_x_mm`` (upstream of the station) is
+yaw jitter (guide rails, when set, keep each part's footprint within their width and
+square up a part too skewed to pass between them), spacing either a gap between parts
+(trailing to leading edge) or a fixed pitch set by a rate. The photo-eye at ``photo_eye_x_mm`` (upstream of the station) is
 blocked while a part's footprint is over it; its events are the leading edge (blocked)
 and the trailing edge (cleared) passing it.
 """
@@ -44,6 +45,8 @@ CONVEYOR_SCHEMA = Section({
     "lateral_jitter_mm": Key("float", 15.0, "standard deviation of the across-belt offset",
                              lo=0, hi=1000),
     "yaw_jitter_deg": Key("float", 4.0, "standard deviation of the part's yaw", lo=0, hi=90),
+    "guide_width_mm": Key("float", 0.0, "clear width between the guide rails, centred on the "
+                          "belt (0: no rails)", lo=0, hi=5000),
     "belt_albedo": Key("float", 0.6, "albedo of the belt surface", lo=0.15, hi=0.9),
     "seed": Key("int", 0, "random seed of the line", lo=0, hi=2 ** 63 - 1),
     "skus": MapOf(SKU_SCHEMA, "SKU -> product description", min_count=1),
@@ -88,6 +91,7 @@ class Conveyor:
     photo_eye_x_mm: float = -500.0
     lateral_jitter_mm: float = 15.0
     yaw_jitter_deg: float = 4.0
+    guide_width_mm: float = 0.0   # 0: no guide rails
     belt: BeltTexture = field(default_factory=BeltTexture)
     seed: int = 0
     retain_parts: int = 10000
@@ -103,6 +107,13 @@ class Conveyor:
         if w.sum() <= 0:
             raise PackscanError("conveyor: SKU weights must not all be 0")
         self._sku_names, self._sku_p = names, w / w.sum()
+        if self.guide_width_mm > 0:
+            for name, product in self.skus.items():
+                lo, hi = _across_belt_reach(Placement(product))
+                if hi - lo > self.guide_width_mm:
+                    raise PackscanError(
+                        f"conveyor.skus.{name}: {hi - lo:.1f} mm across the belt, wider than "
+                        f"conveyor.guide_width_mm = {self.guide_width_mm:g}")
         self._lead_times: list[float] = []   # parallel to _parts, for bisection
         self._first = 0                      # id of _parts[0]
         self._count = 0                      # parts made so far
@@ -114,9 +125,12 @@ class Conveyor:
         sku = str(rng.choice(self._sku_names, p=self._sku_p))
         yaw = float(rng.normal(0.0, self.yaw_jitter_deg))
         y = float(np.clip(rng.normal(0.0, self.lateral_jitter_mm), -150.0, 150.0))
-        placement = Placement(self.skus[sku], 0.0, y, yaw, int(rng.integers(1 << 31)))
-        xs = placement.world_mesh().vertices[:, 0]
+        placement = Placement(self.skus[sku], 0.0, 0.0, yaw, int(rng.integers(1 << 31)))
+        if self.guide_width_mm > 0:
+            placement, y = self._between_guides(placement, y)
+        xs = placement.world_mesh().vertices[:, 0]   # the x reach does not depend on y
         placement._cache.clear()  # keep parts small: meshes are rebuilt when rendered
+        placement = replace(placement, y=y)
         lead, trail = float(xs.max()), float(-xs.min())
         if not self._parts:
             t = 0.0
@@ -139,6 +153,18 @@ class Conveyor:
             del self._parts[:excess], self._lead_times[:excess]
             self._first += excess
         return part
+
+    def _between_guides(self, placement: Placement, y: float) -> tuple[Placement, float]:
+        """A part at ``y`` = 0 and the offset the rails allow it: a part too skewed to
+        fit between them is squared up (yaw 0, as a rail would turn it), and the offset
+        is clipped so its footprint touches a rail at most."""
+        half = self.guide_width_mm / 2.0
+        lo, hi = _across_belt_reach(placement)
+        if hi - lo > self.guide_width_mm:
+            placement._cache.clear()
+            placement = replace(placement, yaw_deg=0.0)
+            lo, hi = _across_belt_reach(placement)
+        return placement, float(np.clip(y, -half - lo, half - hi))
 
     def _generate_until(self, t: float) -> None:
         while not self._parts or self._parts[-1].lead_time <= t:
@@ -241,6 +267,12 @@ class Conveyor:
         return {**self.placement_at(part_id, t).truth(), "part_id": p.id, "sku": p.sku}
 
 
+def _across_belt_reach(placement: Placement) -> tuple[float, float]:
+    """The least and greatest y (mm) of a placed part's mesh, relative to its centre."""
+    ys = placement.world_mesh().vertices[:, 1] - placement.y
+    return float(ys.min()), float(ys.max())
+
+
 def conveyor_from_config(section: dict, file: str = "config") -> Conveyor:
     """Build a :class:`Conveyor` from a ``[conveyor]`` table (see
     :data:`CONVEYOR_SCHEMA`); raises :class:`ConfigError` listing every problem, each
@@ -257,10 +289,15 @@ def conveyor_from_config(section: dict, file: str = "config") -> Conveyor:
         except PackscanError as err:
             raise ConfigError([f"{file}: {err}"]) from None
         weights[name] = entry["weight"]
-    return Conveyor(skus=skus, weights=weights, speed_mm_s=value["speed_mm_s"],
-                    gap_mm=value["gap_mm"], gap_jitter_mm=value["gap_jitter_mm"],
-                    rate_per_min=value["rate_per_min"], photo_eye_x_mm=value["photo_eye_x_mm"],
-                    lateral_jitter_mm=value["lateral_jitter_mm"],
-                    yaw_jitter_deg=value["yaw_jitter_deg"],
-                    belt=BeltTexture(base=value["belt_albedo"], seed=value["seed"]),
-                    seed=value["seed"])
+    try:
+        return Conveyor(skus=skus, weights=weights, speed_mm_s=value["speed_mm_s"],
+                        gap_mm=value["gap_mm"], gap_jitter_mm=value["gap_jitter_mm"],
+                        rate_per_min=value["rate_per_min"],
+                        photo_eye_x_mm=value["photo_eye_x_mm"],
+                        lateral_jitter_mm=value["lateral_jitter_mm"],
+                        yaw_jitter_deg=value["yaw_jitter_deg"],
+                        guide_width_mm=value["guide_width_mm"],
+                        belt=BeltTexture(base=value["belt_albedo"], seed=value["seed"]),
+                        seed=value["seed"])
+    except PackscanError as err:   # an SKU wider than the guide rails
+        raise ConfigError([f"{file}: {err}"]) from None

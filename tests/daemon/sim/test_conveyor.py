@@ -116,3 +116,29 @@ def test_a_long_run_keeps_memory_and_lookups_bounded():
     events = c.photo_eye_events(c.part(4980).lead_time, c.part(4985).lead_time)
     assert [e.part_id for e in events if e.blocked] == [4980, 4981, 4982, 4983, 4984]
     assert c.scene_at(t).part_ids[0] <= 4990 <= c.scene_at(t).part_ids[-1]
+
+
+def _across_belt(c, part_id):
+    part = c.part(part_id)
+    ys = part.placement.world_mesh().vertices[:, 1]
+    return float(ys.min()), float(ys.max()), part.placement.yaw_deg
+
+
+def test_guide_rails_keep_every_footprint_between_them():
+    # wide jitter: without rails many parts would reach past +-110 mm
+    free = line(lateral_jitter_mm=60, yaw_jitter_deg=30)
+    guided = line(lateral_jitter_mm=60, yaw_jitter_deg=30, guide_width_mm=220)
+    reach = [_across_belt(free, i) for i in range(300)]
+    assert sum(lo < -110 or hi > 110 for lo, hi, _ in reach) > 50
+    for i in range(300):
+        lo, hi, yaw = _across_belt(guided, i)
+        assert lo >= -110 - 1e-6 and hi <= 110 + 1e-6, (i, lo, hi)
+    # a part too skewed to pass is squared up by the rails; the others keep their yaw
+    yaws = [_across_belt(guided, i)[2] for i in range(300)]
+    assert 0.0 in yaws and any(abs(y) > 5 for y in yaws)
+
+
+def test_guide_rails_narrower_than_an_sku_are_a_config_error():
+    with pytest.raises(ConfigError, match=r"conveyor.skus.TEA: 120.0 mm across the belt, wider "
+                                          r"than conveyor.guide_width_mm = 100"):
+        line(guide_width_mm=100)
