@@ -259,3 +259,66 @@ def extend_box(box: Box, reach: np.ndarray) -> Box:
         axes = np.array([box.axes[1], -box.axes[0], box.axes[2]])
         return Box(width, length, box.height, center, axes)
     return Box(length, width, box.height, center, box.axes)
+
+
+@dataclass(frozen=True)
+class Disc:
+    """A round footprint: centre (2,) world mm on the belt, radius mm."""
+
+    center: np.ndarray
+    radius: float
+
+    @property
+    def area(self) -> float:
+        return float(np.pi * self.radius ** 2)
+
+
+def outline_disc(outline: np.ndarray, views: np.ndarray | None = None, tolerance: float = 1.5,
+                 min_arc_deg: float = 200.0, facing_deg: float = 75.0) -> Disc | None:
+    """The circle a footprint outline follows, when the footprint is round (a tin, an
+    upright bottle) — else ``None``.
+
+    One camera cannot see the whole rim of an upright bottle: its neck hides the far
+    shoulder, and the convex hull of what is seen cuts a chord across the footprint;
+    where the rim turns away from the camera its outermost samples also fall short
+    (mixed pixels at the depth edge). The smallest circle enclosing the outline rests
+    on its outermost samples and restores the rim. It counts only if the outline's
+    perimeter (resampled evenly) lies within ``tolerance`` mm inside it over
+    ``min_arc_deg`` degrees of arc (in 10° bins): a box or a rounded pouch never
+    qualifies. The rim that faces a camera (within ``facing_deg`` of the direction to
+    the camera's foot point; ``views`` (k, 2) mm) is seen square on and whole: the
+    circle is refitted to it (algebraic least squares). ``outline`` (n, 2 or 3) mm.
+    """
+    xy = np.ascontiguousarray(outline[:, :2], dtype=np.float32).reshape(-1, 1, 2)
+    if len(xy) < 8:
+        return None
+    hull = cv2.convexHull(xy).reshape(-1, 2).astype(np.float64)
+    (cx, cy), radius = cv2.minEnclosingCircle(hull.astype(np.float32))
+    centre = np.array([cx, cy], dtype=np.float64)
+    # resample the hull's perimeter evenly: a chord weighs by its length, not by its 2 ends
+    closed = np.vstack([hull, hull[:1]])
+    run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(closed, axis=0).T))])
+    if run[-1] <= 0 or radius <= 0:
+        return None
+    s = np.linspace(0.0, run[-1], 720, endpoint=False)
+    pts = np.stack([np.interp(s, run, closed[:, 0]), np.interp(s, run, closed[:, 1])], axis=1)
+    on = np.hypot(*(pts - centre).T) >= radius - tolerance
+    angle = np.degrees(np.arctan2(*(pts[on] - centre)[:, ::-1].T)) % 360.0
+    if len(np.unique((angle // 10).astype(int))) * 10 < min_arc_deg:
+        return None
+    if views is None:
+        return Disc(centre, float(radius))
+    out = (pts - centre) / np.maximum(np.hypot(*(pts - centre).T), 1e-9)[:, None]
+    toward = np.asarray(views, float)[:, :2] - centre
+    toward /= np.maximum(np.hypot(*toward.T), 1e-9)[:, None]
+    facing = on & ((out @ toward.T).max(axis=1) >= np.cos(np.radians(facing_deg)))
+    if np.count_nonzero(facing) < 40:
+        return Disc(centre, float(radius))
+    p = pts[facing]
+    A = np.stack([p[:, 0], p[:, 1], np.ones(len(p))], axis=1)
+    coef, *_ = np.linalg.lstsq(A, -(p ** 2).sum(axis=1), rcond=None)
+    fitted = -coef[:2] / 2
+    r2 = float(fitted @ fitted - coef[2])
+    if not r2 > 0 or abs(np.sqrt(r2) - radius) > tolerance:
+        return Disc(centre, float(radius))
+    return Disc(fitted, float(np.sqrt(r2)))

@@ -9,7 +9,8 @@ import numpy as np
 
 from ..capture import Capture
 from ..errors import PackscanError
-from .box import Box, curved_side_extents, extend_box, flank_circles, min_volume_box, pca_box, upright_box
+from .box import (Box, curved_side_extents, extend_box, flank_circles, min_volume_box, outline_disc,
+                  pca_box, upright_box)
 from .decode import decode_camera
 from .geometry import undistort_lut
 from .options import MeasureOptions, check_options
@@ -149,14 +150,20 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         grown, growth = _grown_outline(outline, owner[_outline_mask(points, field_)], areas, owner,
                                        clouds, pixel_mm, options, field_.area())
         box = _fused_box(upright_box(np.concatenate(grown), top), grown)
-        circles = flank_circles(points[::max(1, len(points) // 50_000)], box)
-        flank_box = box
-        box = extend_box(box, curved_side_extents(points[:0], box, circles=circles))
+        disc = outline_disc(outline, np.stack([c.centre[:2] for c in clouds]))
+        if disc is not None:   # round: the disc's square, whatever the cameras missed of the rim
+            side = 2.0 * disc.radius
+            box = Box(side, side, top, np.array([*disc.center, top / 2.0]), box.axes)
+            circles, flank_box = [], box
+        else:
+            circles = flank_circles(points[::max(1, len(points) // 50_000)], box)
+            flank_box = box
+            box = extend_box(box, curved_side_extents(points[:0], box, circles=circles))
         # the seed's box is reported beside the minimal one: ~50k points suffice
         pca = pca_box(_closed_by_footprint(points[::max(1, len(points) // 50_000)], field_))
     else:
         growth = top_spread = 0.0
-        circles, flank_box = [], None
+        circles, flank_box, disc = [], None, None
         box = min_volume_box(points)
         pca = pca_box(points)
     t_box = time.perf_counter()
@@ -170,9 +177,15 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         if field_ is None:
             raise PackscanError(f"{where}: belt: false: a height-field volume needs the belt plane")
         if len(clouds) == 1:
+            seen = field_
             volume = heightfield_volume(field_) + edge_area * _outline_height(field_)
+            seen_area = field_.area() + edge_area
         else:  # the cameras' union: outline cells count half (their coverage overlaps)
-            volume = heightfield_volume(height_field(points, options.heightfield_cell))
+            seen = height_field(points, options.heightfield_cell)
+            volume = heightfield_volume(seen)
+            seen_area = seen.area()
+        if disc is not None:   # the part of the disc no camera saw
+            volume += max(0.0, disc.area - seen_area) * _height_beside_hidden(seen, disc)
         if options.flank_volume:
             volume += flank_correction(field_, flank_box, circles)
     else:
@@ -300,6 +313,19 @@ def _outline_height(field_) -> float:
                       borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
     outline = field_.footprint & ~inner
     return float(field_.height[outline].mean()) if outline.any() else 0.0
+
+
+def _height_beside_hidden(field_, disc) -> float:
+    """Median height of the footprint cells bordering the part of a round footprint
+    ``disc`` that no camera saw (behind a bottle's neck, its far shoulder), mm: what
+    the hidden part most likely continues at."""
+    ny, nx = field_.height.shape
+    cx = field_.origin[0] + (np.arange(nx) + 0.5) * field_.cell
+    cy = field_.origin[1] + (np.arange(ny) + 0.5) * field_.cell
+    inside = np.hypot(cx[None, :] - disc.center[0], cy[:, None] - disc.center[1]) <= disc.radius
+    hidden = (inside & ~field_.footprint).astype(np.uint8)
+    border = cv2.dilate(hidden, np.ones((3, 3), np.uint8)).astype(bool) & field_.footprint
+    return float(np.median(field_.height[border])) if border.any() else _outline_height(field_)
 
 
 def _robust_top(field_, noise_mm: float) -> tuple[float, float]:

@@ -15,15 +15,17 @@ SCENES = {
     "box_300_yaw-35": lambda: scene_by_name("box_flat"),
     "tin": lambda: scene_by_name("tin"),
     "handle_box": lambda: scene_by_name("handle_box"),
+    "lying_bottle": lambda: scene_by_name("lying_bottle"),
+    "pouch": lambda: scene_by_name("pouch"),
+    # its neck hides the far shoulder from one camera
+    "bottle": lambda: scene_by_name("bottle"),
+    # a tall arch along the length seen across by the camera: the lid shows through it
+    "handle_box_tall_arch": lambda: Scene("handle_box_tall_arch", (Placement(
+        product("handle_box", length=188.8, width=162.6, height=142.0, handle_span=83.5,
+                handle_diameter=5.6), -160.3, -52.3, 80.7, 7),)),
 }
 
 
 @lru_cache(maxsize=None)
 def capture_of(name: str, cameras: int = 1, seed: int = 0):
     return render_capture(SCENES[name](), default_rig(cameras), seed=seed)
-SCENES["lying_bottle"] = lambda: scene_by_name("lying_bottle")
-SCENES["pouch"] = lambda: scene_by_name("pouch")
-# a tall arch along the length seen across by the camera: the lid shows through it
-SCENES["handle_box_tall_arch"] = lambda: Scene("handle_box_tall_arch", (Placement(
-    product("handle_box", length=188.8, width=162.6, height=142.0, handle_span=83.5,
-            handle_diameter=5.6), -160.3, -52.3, 80.7, 7),))

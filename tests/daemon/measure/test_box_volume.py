@@ -1,13 +1,11 @@
 """Cuboids and volumes of point clouds (no belt: closed clouds, the seed's methods)."""
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from packscan.measure.box import min_area_rectangle, min_volume_box, pca_box
+from packscan.measure.box import min_area_rectangle, min_volume_box, outline_disc, pca_box
 from packscan.measure.volume import (delaunay_volume, height_field, heightfield_volume,
                                      quadric_normals, thin_points)
 
@@ -70,14 +68,14 @@ def test_pca_box_follows_the_seed_and_is_not_minimal_for_a_cube_like_cloud():
     assert pca.volume >= minimal.volume * 0.999
 
 
-def test_delaunay_volume_of_coplanar_box_faces_is_fast_and_exact():
-    """qhull on exactly coplanar samples took 18 s for 20k points; joggled: well under 2 s."""
+def test_delaunay_volume_of_coplanar_box_faces_is_exact():
+    """Exactly coplanar samples (qhull took 18 s on 20k of them before they were
+    joggled; its time against point count is in ``make bench measure``)."""
     pts = np.round(box_surface(20000, np.array([200.0, 120.0, 80.0])), 1)
     normals = quadric_normals(pts, 12)
-    start = time.perf_counter()
     result = delaunay_volume(pts, normals)
-    assert time.perf_counter() - start < 10.0  # a guard against the O(n²) regression, not a benchmark
     assert result.volume == pytest.approx(200 * 120 * 80, rel=0.01)
+    assert result.tetrahedra < 10 * len(pts)   # no flat slivers piling up on the faces
 
 
 def test_delaunay_removes_peripheral_tetrahedra_of_a_concave_object():
@@ -115,3 +113,27 @@ def test_height_field_volume_of_a_sampled_box_top():
     field = height_field(pts, 1.0, areas=np.full(len(pts), 0.25, np.float32))
     assert field.area() == pytest.approx(200 * 120, rel=0.002)
     assert heightfield_volume(field) == pytest.approx(200 * 120 * 80, rel=0.002)
+
+
+def _ring(radius, start_deg, stop_deg, centre=(30.0, -20.0), n=400, noise=0.05, seed=0):
+    a = np.radians(np.linspace(start_deg, stop_deg, n))
+    r = radius + np.random.default_rng(seed).normal(0, noise, n)
+    return np.stack([centre[0] + r * np.cos(a), centre[1] + r * np.sin(a)], axis=1)
+
+
+def test_outline_disc_restores_a_rim_seen_in_part():
+    # the far 70 degrees of the rim (behind a bottle's neck) hidden from a camera at -x
+    seen = _ring(35.0, 35.0, 325.0)
+    disc = outline_disc(seen, views=np.array([[-400.0, 0.0]]))
+    assert disc is not None
+    assert disc.radius == pytest.approx(35.0, abs=0.15)
+    assert np.allclose(disc.center, [30.0, -20.0], atol=0.2)
+
+
+@pytest.mark.parametrize("outline", [
+    np.array([[0, 0], [200, 0], [200, 120], [0, 120]], float),        # a box
+    np.concatenate([_ring(35.0, -90.0, 90.0, (50.0, 0.0)), _ring(35.0, 90.0, 270.0, (-50.0, 0.0))]),  # a stadium
+    np.array([[np.cos(a) * 110, np.sin(a) * 75] for a in np.linspace(0, 2 * np.pi, 200)]),  # an oval pouch
+])
+def test_outline_disc_is_none_for_an_outline_that_is_not_round(outline):
+    assert outline_disc(outline) is None

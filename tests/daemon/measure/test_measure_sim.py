@@ -145,3 +145,18 @@ def test_the_largest_of_two_objects_is_measured():
     m = measure_capture(capture)
     big = max(capture.truth["objects"], key=lambda o: o["box"]["volume"])["box"]
     assert abs(m.box.length - big["length"]) <= 1.0 and abs(m.box.width - big["width"]) <= 1.0
+
+
+@pytest.mark.parametrize("cameras", [1, 2])
+def test_an_upright_bottle_box_is_its_whole_round_footprint(cameras):
+    """One camera sees the far shoulder hidden behind the neck (the hull of what it
+    sees was 6 mm short across and 18 % of the volume); the round outline restores it."""
+    capture = capture_of("bottle", cameras)
+    m = measure_capture(capture)
+    truth = _truth(capture)
+    box = m.to_json()["box"]
+    for key in ("length", "width", "height"):
+        assert abs(box[key] - truth["box"][key]) <= 1.0, (key, box[key], truth["box"][key])
+    assert box["volume"] == pytest.approx(truth["box"]["volume"], rel=0.01)
+    assert m.volume == pytest.approx(truth["volume"], rel=0.02)
+    assert m.box.contains(m.points, tolerance=0.5).all()
