@@ -138,7 +138,9 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
     pixel_mm = float(np.average([c.pixel_mm for c in clouds], weights=weights + 1e-9))
     field_ = None
     if capture.belt:
-        field_ = height_field(points, options.heightfield_cell, areas=areas, groups=owner)
+        belt_xy = np.concatenate([c.belt_xy for c in clouds])
+        field_ = height_field(points, options.heightfield_cell, areas=areas, groups=owner,
+                              belt_xy=belt_xy)
         top, top_spread = _robust_top(field_, noise)
         # another camera's samples may fill one camera's straddle band: the least is kept
         edge_area = min(c.edge_area for c in clouds if len(c.points)) if len(clouds) > 1 else clouds[0].edge_area
@@ -181,7 +183,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             volume = heightfield_volume(field_) + edge_area * _outline_height(field_)
             seen_area = field_.area() + edge_area
         else:  # the cameras' union: outline cells count half (their coverage overlaps)
-            seen = height_field(points, options.heightfield_cell)
+            seen = height_field(points, options.heightfield_cell, belt_xy=belt_xy)
             volume = heightfield_volume(seen)
             seen_area = seen.area()
         if disc is not None:   # the part of the disc no camera saw

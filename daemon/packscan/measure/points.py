@@ -5,7 +5,7 @@ above the belt; only that region is decoded and triangulated at full resolution.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -27,7 +27,8 @@ class CameraPoints:
     ``pixel_mm`` the median footprint of a pixel at the points (mm); ``area`` (n,)
     float32 the belt-plane (xy) area each point's pixel covers, mm²; ``edge_area`` mm²
     the expected object share of the pixels rejected where the object meets the belt
-    (see :func:`straddle_area`)."""
+    (see :func:`straddle_area`); ``belt_xy`` (m, 2) float32 the belt samples near the
+    object (x, y mm): where the belt was seen, the object is not."""
 
     name: str
     points: np.ndarray
@@ -39,6 +40,7 @@ class CameraPoints:
     decode_ms: float = 0.0
     edge_area: float = 0.0
     clipped: str = ""  # the image borders the object's samples touch ("left", "top", ...)
+    belt_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.float32))
 
     @classmethod
     def empty(cls, name: str, centre: np.ndarray) -> "CameraPoints":
@@ -48,7 +50,7 @@ class CameraPoints:
     def subset(self, keep: np.ndarray) -> "CameraPoints":
         return CameraPoints(self.name, self.points[keep], self.pixels[keep], self.centre,
                             self.noise_mm, self.pixel_mm, self.area[keep], self.decode_ms,
-                            self.edge_area, self.clipped)
+                            self.edge_area, self.clipped, self.belt_xy)
 
 
 def _triangulate(dec: dict[str, AxisDecode], valid: np.ndarray, x0: int, y0: int, step: int,
@@ -239,7 +241,8 @@ def camera_points(images: np.ndarray, patterns: list[Pattern], camera: Camera,
         return CameraPoints.empty(camera.name, camera.centre_world())
     yy, xx = pixels[:, 1] - y0, pixels[:, 0] - x0
     depth_img[yy, xx] = depth
-    keep = consistent_neighbours(depth_img, options.outlier_jump)[yy, xx] >= options.outlier_min_neighbours
+    consistent = consistent_neighbours(depth_img, options.outlier_jump)[yy, xx] >= options.outlier_min_neighbours
+    keep = consistent.copy()
     if belt:
         keep &= pts[:, 2] > options.belt_threshold
     elif keep.any() and options.largest_region_only:
@@ -252,6 +255,10 @@ def camera_points(images: np.ndarray, patterns: list[Pattern], camera: Camera,
     usable[yy[keep], xx[keep]] = True
     area = pixel_areas(plane_x, plane_y, usable)[yy[keep], xx[keep]]
     edge_area = 0.0
+    belt_xy = np.zeros((0, 2), np.float32)
+    if belt:
+        on = consistent & (np.abs(pts[:, 2]) <= options.belt_threshold)
+        belt_xy = pts[on, :2].astype(np.float32)
     if belt and keep.any():
         on_belt = np.zeros(valid.shape, dtype=bool)
         low = pts[:, 2] <= options.belt_threshold
@@ -262,7 +269,7 @@ def camera_points(images: np.ndarray, patterns: list[Pattern], camera: Camera,
     pixel_mm = float(np.median(depth[keep][::7])) / f if keep.any() else 0.0
     return CameraPoints(camera.name, pts[keep], pixels[keep], camera.centre_world(), noise,
                         pixel_mm, area, decode_ms, edge_area,
-                        touched_borders(pixels[keep], (width, height)) if belt else "")
+                        touched_borders(pixels[keep], (width, height)) if belt else "", belt_xy)
 
 
 def touched_borders(pixels: np.ndarray, size: tuple[int, int], margin: int = 2) -> str:

@@ -46,7 +46,7 @@ class HeightField:
 
 def height_field(points: np.ndarray, cell: float, max_cells: int = 1_000_000,
                  areas: np.ndarray | None = None, groups: np.ndarray | None = None,
-                 layer_mm: float | None = 5.0) -> HeightField:
+                 layer_mm: float | None = 5.0, belt_xy: np.ndarray | None = None) -> HeightField:
     """Grid the top view of ``points`` (n, 3) mm, above a belt at z = 0.
 
     A cell's height is the mean z of its upper layer (the points within ``layer_mm``
@@ -57,7 +57,10 @@ def height_field(points: np.ndarray, cell: float, max_cells: int = 1_000_000,
     cell grows when the grid would exceed ``max_cells``. ``areas`` (n,) mm², the
     belt-plane area of each point's pixel, give the outline cells' coverage; with
     ``groups`` (n,) int (the camera of each point) it is the largest coverage of any
-    one camera, so overlapping views are not counted twice.
+    one camera, so overlapping views are not counted twice. ``belt_xy`` (m, 2) mm, the
+    belt samples: within the footprint's convex hull, a region at least 3 cells wide
+    where neither the object nor the belt was seen is hidden (a handle's shadow on the
+    lid reaching its edge) and joins the footprint — where the belt is seen, it does not.
     """
     span = np.ptp(points[:, :2], axis=0) + 4 * cell
     while (span[0] / cell) * (span[1] / cell) > max_cells:
@@ -79,6 +82,8 @@ def height_field(points: np.ndarray, cell: float, max_cells: int = 1_000_000,
     measured = count > 0
     footprint = cv2.morphologyEx(measured.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
     footprint = _fill_holes(footprint).astype(bool)
+    if belt_xy is not None and footprint.any():
+        footprint |= _hidden_in_hull(footprint, belt_xy, origin, cell)
     height = np.zeros((ny, nx), dtype=np.float32)
     height[measured] = total[measured] / count[measured]
     missing = footprint & ~measured
@@ -95,6 +100,25 @@ def height_field(points: np.ndarray, cell: float, max_cells: int = 1_000_000,
             coverage = np.maximum(coverage, np.bincount(flat[sel], weights=areas[sel], minlength=nx * ny))
         coverage = coverage.reshape(ny, nx).astype(np.float32)
     return HeightField(height, footprint, float(cell), origin, coverage)
+
+
+def _hidden_in_hull(footprint: np.ndarray, belt_xy: np.ndarray, origin: np.ndarray,
+                    cell: float) -> np.ndarray:
+    """Cells (ny, nx) of the footprint's convex hull seen as neither object nor belt,
+    in regions at least 3 cells wide (the mixed pixels along an outline are narrower)."""
+    ny, nx = footprint.shape
+    ys, xs = np.nonzero(footprint)
+    hull = cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32))
+    inside = np.zeros((ny, nx), np.uint8)
+    cv2.fillConvexPoly(inside, hull, 1)
+    bx = np.floor((belt_xy[:, 0] - origin[0]) / cell).astype(np.int64)
+    by = np.floor((belt_xy[:, 1] - origin[1]) / cell).astype(np.int64)
+    ok = (bx >= 0) & (bx < nx) & (by >= 0) & (by < ny)
+    belt = np.zeros(ny * nx, bool)
+    belt[by[ok] * nx + bx[ok]] = True
+    belt = cv2.dilate(belt.reshape(ny, nx).astype(np.uint8), np.ones((3, 3), np.uint8))
+    hidden = (inside.astype(bool) & ~footprint & ~belt.astype(bool)).astype(np.uint8)
+    return cv2.morphologyEx(hidden, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
 
 
 def _fill_holes(mask: np.ndarray) -> np.ndarray:

@@ -19,6 +19,11 @@ SCENES = {
     "pouch": lambda: scene_by_name("pouch"),
     # its neck hides the far shoulder from one camera
     "bottle": lambda: scene_by_name("bottle"),
+    # a long box across the belt: its handle's shadow on the lid, hidden from the
+    # camera, reaches the lid's far edge (4.7 % of the volume was lost there)
+    "handle_box_across": lambda: Scene("handle_box_across", (Placement(
+        product("handle_box", length=267, width=96, height=107, handle_span=135,
+                handle_diameter=5), 0, 0, 82.0, 5),)),
     # a tall arch along the length seen across by the camera: the lid shows through it
     "handle_box_tall_arch": lambda: Scene("handle_box_tall_arch", (Placement(
         product("handle_box", length=188.8, width=162.6, height=142.0, handle_span=83.5,

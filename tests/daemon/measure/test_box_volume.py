@@ -137,3 +137,25 @@ def test_outline_disc_restores_a_rim_seen_in_part():
 ])
 def test_outline_disc_is_none_for_an_outline_that_is_not_round(outline):
     assert outline_disc(outline) is None
+
+
+def _grid(x0, x1, y0, y1, pitch=0.5):
+    xs, ys = np.meshgrid(np.arange(x0, x1, pitch), np.arange(y0, y1, pitch))
+    return np.stack([xs.ravel(), ys.ravel()], axis=1)
+
+
+def test_a_region_seen_as_neither_object_nor_belt_inside_the_hull_joins_the_footprint():
+    # a 100 x 60 top at 50 mm; a 10 mm band across it unseen (a handle's shadow)
+    top = _grid(0, 100, 0, 60)
+    top = top[(top[:, 0] < 40) | (top[:, 0] >= 50)]
+    points = np.column_stack([top, np.full(len(top), 50.0)]).astype(np.float32)
+    around = _grid(-20, 120, -20, 80)
+    belt = around[(around[:, 0] < -1) | (around[:, 0] > 101) | (around[:, 1] < -1) | (around[:, 1] > 61)]
+    plain = height_field(points, 1.0)
+    hidden = height_field(points, 1.0, belt_xy=belt.astype(np.float32))
+    assert plain.area() == pytest.approx(90 * 60, rel=0.03)
+    assert hidden.area() == pytest.approx(100 * 60, rel=0.03)
+    assert heightfield_volume(hidden) == pytest.approx(100 * 60 * 50, rel=0.03)
+    # the same gap with the belt seen in it: a notch of the object, not hidden
+    seen = height_field(points, 1.0, belt_xy=np.concatenate([belt, _grid(40.5, 49.5, -20, 80)]).astype(np.float32))
+    assert seen.area() == pytest.approx(90 * 60, rel=0.03)

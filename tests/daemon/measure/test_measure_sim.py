@@ -57,6 +57,16 @@ def test_handle_is_inside_the_cuboid():
     assert m.volume == pytest.approx(truth["volume"], rel=0.01)
 
 
+def test_a_handle_shadow_reaching_the_lid_edge_is_part_of_the_footprint():
+    capture = capture_of("handle_box_across")
+    m = measure_capture(capture)
+    truth = _truth(capture)
+    box = m.to_json()["box"]
+    for key in ("length", "width", "height"):
+        assert abs(box[key] - truth["box"][key]) <= 1.0, (key, box[key], truth["box"][key])
+    assert m.volume == pytest.approx(truth["volume"], rel=0.01)
+
+
 def test_a_handle_seen_over_the_lid_through_its_arch_sets_the_height():
     """Cells under the arch hold the handle and the lid seen through it: the top view
     is the upper one (a mean of both measured this box 16 mm too low)."""
