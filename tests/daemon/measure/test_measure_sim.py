@@ -16,15 +16,19 @@ def _truth(capture):
     return capture.truth["objects"][0]
 
 
+def _assert_sides_within(box: dict, truth_box: dict, limit_mm: float) -> None:
+    for key in ("length", "width", "height"):
+        assert abs(box[key] - truth_box[key]) <= limit_mm, (key, box[key], truth_box[key])
+
+
 @pytest.mark.parametrize("name", BOXES)
 def test_box_dimensions_and_volumes(name):
     capture = capture_of(name)
     m = measure_capture(capture)
     truth = _truth(capture)
     box = m.to_json()["box"]
-    for key in ("length", "width", "height"):
-        assert abs(box[key] - truth["box"][key]) <= 1.0, (key, box[key], truth["box"][key])
-        # the expanded uncertainty covers the error
+    _assert_sides_within(box, truth["box"], 1.0)
+    for key in ("length", "width", "height"):   # the expanded uncertainty covers the error
         assert abs(box[key] - truth["box"][key]) <= m.uncertainty.to_json()[key] + 0.1
     assert box["volume"] == pytest.approx(truth["box"]["volume"], rel=0.01)
     assert m.volume == pytest.approx(truth["volume"], rel=0.01)
@@ -40,8 +44,7 @@ def test_upright_cylinder_volume_and_box():
     truth = _truth(capture)
     assert m.volume == pytest.approx(truth["volume"], rel=0.02)
     box = m.to_json()["box"]
-    for key in ("length", "width", "height"):
-        assert abs(box[key] - truth["box"][key]) <= 1.0
+    _assert_sides_within(box, truth["box"], 1.0)
 
 
 def test_handle_is_inside_the_cuboid():
@@ -62,8 +65,7 @@ def test_a_handle_shadow_reaching_the_lid_edge_is_part_of_the_footprint():
     m = measure_capture(capture)
     truth = _truth(capture)
     box = m.to_json()["box"]
-    for key in ("length", "width", "height"):
-        assert abs(box[key] - truth["box"][key]) <= 1.0, (key, box[key], truth["box"][key])
+    _assert_sides_within(box, truth["box"], 1.0)
     assert m.volume == pytest.approx(truth["volume"], rel=0.01)
 
 
@@ -74,8 +76,7 @@ def test_a_handle_seen_over_the_lid_through_its_arch_sets_the_height():
     m = measure_capture(capture)
     truth = _truth(capture)
     box = m.to_json()["box"]
-    for key in ("length", "width", "height"):
-        assert abs(box[key] - truth["box"][key]) <= 1.0, (key, box[key], truth["box"][key])
+    _assert_sides_within(box, truth["box"], 1.0)
     handle = m.points[m.points[:, 2] > truth["dims"]["height"] + 3]
     assert len(handle) > 500 and m.box.contains(handle, tolerance=0.5).all()
     assert m.volume == pytest.approx(truth["volume"], rel=0.01)
@@ -123,8 +124,7 @@ def test_a_lying_cylinder_box_reaches_its_unlit_flanks():
     m = measure_capture(capture)
     truth = _truth(capture)["box"]
     box = m.to_json()["box"]
-    for key in ("length", "width", "height"):
-        assert abs(box[key] - truth[key]) <= 1.0, (key, box[key], truth[key])
+    _assert_sides_within(box, truth, 1.0)
     assert box["volume"] == pytest.approx(truth["volume"], rel=0.01)
     # the hollow under its widest line is taken out of the top view's columns (+7.7 % else)
     assert m.volume == pytest.approx(_truth(capture)["volume"], rel=0.02)
@@ -138,8 +138,7 @@ def test_a_pouch_seen_by_two_cameras():
     m = measure_capture(capture)
     truth = _truth(capture)
     box = m.to_json()["box"]
-    for key in ("length", "width", "height"):
-        assert abs(box[key] - truth["box"][key]) <= 1.0, (key, box[key], truth["box"][key])
+    _assert_sides_within(box, truth["box"], 1.0)
     assert m.volume == pytest.approx(truth["volume"], rel=0.02)
 
 
@@ -165,8 +164,7 @@ def test_an_upright_bottle_box_is_its_whole_round_footprint(cameras):
     m = measure_capture(capture)
     truth = _truth(capture)
     box = m.to_json()["box"]
-    for key in ("length", "width", "height"):
-        assert abs(box[key] - truth["box"][key]) <= 1.0, (key, box[key], truth["box"][key])
+    _assert_sides_within(box, truth["box"], 1.0)
     assert box["volume"] == pytest.approx(truth["box"]["volume"], rel=0.01)
     assert m.volume == pytest.approx(truth["volume"], rel=0.02)
     assert m.box.contains(m.points, tolerance=0.5).all()
