@@ -170,7 +170,8 @@ def bench_accuracy() -> None:
           f"box volume 1 %, object volume 1 % boxes / 2 % cylinders and rounded shapes)")
     for cameras in (1, 2):
         rig = default_rig(cameras)
-        for name in ("box", "box_flat", "box_small", "tin", "handle_box", "gift_box", "pouch", "lying_bottle"):
+        for name in ("box", "box_flat", "box_small", "tin", "bottle", "handle_box", "gift_box", "pouch",
+                     "lying_bottle"):
             capture = render_capture(scene_by_name(name), rig, seed=0)
             truth = capture.truth["objects"][0]
             try:

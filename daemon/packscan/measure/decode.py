@@ -124,7 +124,9 @@ def _unwrap(s_coarse: np.ndarray, psi: np.ndarray, period: float) -> tuple[np.nd
     return ((order + frac) * np.float32(period)).astype(np.float32, copy=False), residual
 
 
-def _saturated(stack: np.ndarray, margin: float) -> np.ndarray:
+def saturated_mask(stack: np.ndarray, margin: float) -> np.ndarray:
+    """Pixels (H, W) where any image of ``stack`` (n, H, W) reaches full scale less
+    ``margin`` (in 8-bit units; 16-bit images scale it)."""
     top = np.iinfo(stack.dtype).max if np.issubdtype(stack.dtype, np.integer) else 1.0
     return np.max(stack, axis=0) >= top - margin * (257 if stack.dtype == np.uint16 else 1)
 
@@ -145,7 +147,7 @@ def decode_axis(images: np.ndarray, plan: AxisPlan, flats: dict[str, int],
         stack = images[list(pset.indices)]
         psi, mod, offset = wrapped_phase(stack, pset.shifts, pset.steps)
         valid &= mod >= min_mod
-        valid &= ~_saturated(stack, options.saturation_margin)
+        valid &= ~saturated_mask(stack, options.saturation_margin)
         decoded[pset.period] = (psi, mod, offset)
     if "white" in flats and "black" in flats:
         white = images[flats["white"]].astype(np.float32)

@@ -128,6 +128,13 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         clip = "; ".join(f"{c.name}: {c.clipped}" for c in clouds if len(c.points))
         raise PackscanError(f"{where}: cameras: the object extends beyond every camera's image "
                             f"({clip} border): it cannot be measured whole")
+    glare = [c for c in clouds if c.saturated_outline > options.max_saturated_outline]
+    if capture.belt and glare:
+        worst = max(glare, key=lambda c: c.saturated_outline)
+        raise PackscanError(f"{where}: cameras: {worst.name}: {100 * worst.saturated_outline:.1f} % of "
+                            f"the object's outline borders saturated pixels (at most "
+                            f"{100 * options.max_saturated_outline:g} %): part of it may be unseen; "
+                            f"lower the exposure or the projector's brightness")
     if capture.belt:
         keep = largest_object(points, options.footprint_cell)
         points, owner, areas = points[keep], owner[keep], areas[keep]

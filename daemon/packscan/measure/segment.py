@@ -38,3 +38,10 @@ def largest_object(points: np.ndarray, cell: float = 2.0) -> np.ndarray:
     counts = np.bincount(label_of_point.ravel(), minlength=n)
     counts[0] = 0
     return label_of_point == int(np.argmax(counts))
+
+
+def fill_holes(mask: np.ndarray) -> np.ndarray:
+    """``mask`` (H, W) with every region it encloses filled (bool)."""
+    padded = np.pad(mask, 1).astype(np.uint8)
+    cv2.floodFill(padded, None, (0, 0), 2)
+    return (padded != 2)[1:-1, 1:-1]

@@ -9,7 +9,7 @@ import numpy as np
 from scipy.ndimage import distance_transform_edt
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
-from .segment import footprint_indices
+from .segment import fill_holes, footprint_indices
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,7 @@ def height_field(points: np.ndarray, cell: float, max_cells: int = 1_000_000,
     total = np.bincount(flat, weights=z, minlength=nx * ny).reshape(ny, nx)
     measured = count > 0
     footprint = cv2.morphologyEx(measured.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
-    footprint = _fill_holes(footprint).astype(bool)
+    footprint = fill_holes(footprint)
     if belt_xy is not None and footprint.any():
         footprint |= _hidden_in_hull(footprint, belt_xy, origin, cell)
     height = np.zeros((ny, nx), dtype=np.float32)
@@ -119,13 +119,6 @@ def _hidden_in_hull(footprint: np.ndarray, belt_xy: np.ndarray, origin: np.ndarr
     belt = cv2.dilate(belt.reshape(ny, nx).astype(np.uint8), np.ones((3, 3), np.uint8))
     hidden = (inside.astype(bool) & ~footprint & ~belt.astype(bool)).astype(np.uint8)
     return cv2.morphologyEx(hidden, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
-
-
-def _fill_holes(mask: np.ndarray) -> np.ndarray:
-    padded = np.pad(mask, 1).astype(np.uint8)
-    flood = padded.copy()
-    cv2.floodFill(flood, None, (0, 0), 2)
-    return (flood != 2)[1:-1, 1:-1]
 
 
 def heightfield_volume(field: HeightField) -> float:

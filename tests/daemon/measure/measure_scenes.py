@@ -24,6 +24,10 @@ SCENES = {
     "handle_box_across": lambda: Scene("handle_box_across", (Placement(
         product("handle_box", length=267, width=96, height=107, handle_span=135,
                 handle_diameter=5), 0, 0, 82.0, 5),)),
+    # a tall box whose bright top, near the projector, saturates the camera at one end
+    "box_tall_glare": lambda: Scene("box_tall_glare", (Placement(
+        product("box", length=294.33, width=32.01, height=263.29), 65.5, -18.73, -34.85,
+        265827164),)),
     # a tall arch along the length seen across by the camera: the lid shows through it
     "handle_box_tall_arch": lambda: Scene("handle_box_tall_arch", (Placement(
         product("handle_box", length=188.8, width=162.6, height=142.0, handle_span=83.5,

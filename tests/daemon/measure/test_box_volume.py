@@ -159,3 +159,16 @@ def test_a_region_seen_as_neither_object_nor_belt_inside_the_hull_joins_the_foot
     # the same gap with the belt seen in it: a notch of the object, not hidden
     seen = height_field(points, 1.0, belt_xy=np.concatenate([belt, _grid(40.5, 49.5, -20, 80)]).astype(np.float32))
     assert seen.area() == pytest.approx(90 * 60, rel=0.03)
+
+
+def test_saturated_outline_counts_glare_at_the_edge_not_a_glint_inside():
+    from packscan.measure.points import saturated_outline
+
+    obj = np.zeros((60, 80), bool)
+    obj[10:50, 10:70] = True
+    glint = np.zeros_like(obj)
+    glint[25:30, 30:35] = True                 # a highlight inside the top
+    assert saturated_outline(obj & ~glint, glint) == 0.0
+    glare = np.zeros_like(obj)
+    glare[10:50, 70:78] = True                 # the object runs on into the glare
+    assert saturated_outline(obj, glare) == pytest.approx(40 / 196, rel=0.1)

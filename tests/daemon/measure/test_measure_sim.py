@@ -168,3 +168,14 @@ def test_an_upright_bottle_box_is_its_whole_round_footprint(cameras):
     assert box["volume"] == pytest.approx(truth["box"]["volume"], rel=0.01)
     assert m.volume == pytest.approx(truth["volume"], rel=0.02)
     assert m.box.contains(m.points, tolerance=0.5).all()
+
+
+def test_an_object_running_into_saturated_pixels_is_refused_not_measured_short():
+    """Its far end, lit near the projector, saturates: measured, it came out 10 mm
+    short (26 % of its volume); refused, the part gets VERDICT 4 and the reason."""
+    with pytest.raises(PackscanError, match=r"cameras: cam0: .* % of the object's outline borders "
+                                            r"saturated pixels .*lower the exposure"):
+        measure_capture(capture_of("box_tall_glare", 1, 19))
+    # the check can be switched off; the measurement is then short
+    m = measure_capture(capture_of("box_tall_glare", 1, 19), MeasureOptions(max_saturated_outline=1.0))
+    assert m.box.length < _truth(capture_of("box_tall_glare", 1, 19))["box"]["length"] - 3.0
