@@ -15,6 +15,7 @@ from collections import defaultdict
 from dataclasses import asdict, dataclass
 from typing import Iterable, Sequence, Union
 
+import cv2
 import numpy as np
 
 from .errors import PackscanError
@@ -134,13 +135,24 @@ def wrapped_phase(images: np.ndarray, shifts: Sequence[int], steps: int
     for image, sw, cw in zip(stack, sin_w, cos_w):
         sin_sum += np.multiply(image, sw, out=term)
         cos_sum += np.multiply(image, cw, out=term)
-    phase = np.arctan2(sin_sum, cos_sum)
-    phase[phase < 0] += np.float32(2 * np.pi)  # in place: [0, 2π)
+    phase = _angle(cos_sum, sin_sum)
     modulation = np.sqrt(sin_sum * sin_sum + cos_sum * cos_sum)
     modulation *= np.float32(2.0 / n)
     offset = np.add.reduce(stack, axis=0)
     offset *= np.float32(1.0 / n)
     return phase.astype(np.float32, copy=False), modulation, offset
+
+
+def _angle(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``atan2(y, x)`` in [0, 2π), float32 of the shape of ``x``. OpenCV's ``phase``
+    (error under 2e-4 rad, far below fringe noise): numpy's arctan2 is scalar libm
+    code on CPUs without AVX-512 — 35 ms against 0.7 ms for a 1280x800 image here."""
+    shape = x.shape
+    x2 = np.ascontiguousarray(x, dtype=np.float32).reshape(-1, shape[-1] if shape else 1)
+    y2 = np.ascontiguousarray(y, dtype=np.float32).reshape(x2.shape)
+    angle = cv2.phase(x2, y2).reshape(shape)
+    angle[angle >= np.float32(2 * np.pi)] = 0.0
+    return angle
 
 
 # ------------------------------------------------------------------------ grouping

@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from .geometry import small_matmul
+from .geometry import column_max, column_mean, column_min, small_matmul
 
 
 @dataclass(frozen=True)
@@ -86,7 +86,7 @@ def _upright_box(points: np.ndarray, top: float, outline_growth: float) -> Box:
 
 def _extent_box(points: np.ndarray, axes: np.ndarray) -> Box:
     local = small_matmul(points, axes.T)
-    lo, hi = local.min(axis=0), local.max(axis=0)
+    lo, hi = column_min(local), column_max(local)
     size = hi - lo
     order = np.argsort(-size)
     center = ((lo + hi) / 2).astype(np.float64) @ axes
@@ -105,7 +105,7 @@ def pca_box(points: np.ndarray, max_moment_points: int = 50_000) -> Box:
     pts = np.asarray(points, dtype=np.float32)
     stride = max(1, len(pts) // max_moment_points)
     sample = pts[::stride].astype(np.float64)                 # moments from ≤ 50k points
-    mean = sample.mean(axis=0)                                # eq. (4)
+    mean = column_mean(sample)                                # eq. (4)
     centred = sample - mean
     cov = np.array([[float(np.dot(centred[:, i], centred[:, j])) for j in range(3)]
                     for i in range(3)]) / len(sample)         # eq. (5)
@@ -124,7 +124,7 @@ def min_volume_box(points: np.ndarray, max_hull_points: int = 4000) -> Box:
     edge-flush cases), plus the PCA axes. ``points`` (n, 3) mm.
     """
     pts = np.asarray(points, dtype=np.float64)
-    mean = pts.mean(axis=0)
+    mean = column_mean(pts)
     pts = pts - mean
     try:
         hull = ConvexHull(pts, qhull_options="Qt")

@@ -32,16 +32,40 @@ class UndistortLut:
 
 
 def small_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a @ b`` for a tall ``a`` (n, k) and a small ``b`` (k, m) or (k,), by broadcast
-    multiply-adds: no BLAS call, whose worker threads spin and cost more than they
-    save on this product (k, m ≤ 3) on a busy 2-core machine. dtype of ``a``."""
+    """``a @ b`` for a tall ``a`` (n, k) and a small ``b`` (k, m) or (k,), dtype of ``a``.
+
+    No BLAS call, whose worker threads spin and cost more than they save on this
+    product on a busy 2-core machine: OpenCV's ``transform`` (one SIMD pass; k, m ≤ 4,
+    float32/64), else broadcast multiply-adds — which numpy 2.4 runs 50 times slower
+    on the strided columns (15 ms against 0.3 ms for 300k x 3 here)."""
     b = np.asarray(b, dtype=a.dtype)
+    if (b.ndim == 2 and a.ndim == 2 and len(a) and a.shape[1] <= 4 and b.shape[1] <= 4
+            and a.dtype in (np.float32, np.float64)):
+        out = cv2.transform(np.ascontiguousarray(a).reshape(-1, 1, a.shape[1]), np.ascontiguousarray(b.T))
+        return out.reshape(len(a), b.shape[1])
     vector = b.ndim == 1
     b2 = b[:, None] if vector else b
     out = a[:, :1] * b2[0]
     for i in range(1, a.shape[1]):
         out += a[:, i:i + 1] * b2[i]
     return out[:, 0] if vector else out
+
+
+def column_min(a: np.ndarray) -> np.ndarray:
+    """``a.min(axis=0)`` for a tall ``a`` (n, k), column by column: numpy 2.4 reduces a
+    tall, narrow array along axis 0 some 30 times slower (11 ms against 0.3 ms for
+    300k x 2 float32 here) — it ran in every stage of the pipeline."""
+    return np.array([a[:, i].min() for i in range(a.shape[1])], dtype=a.dtype)
+
+
+def column_max(a: np.ndarray) -> np.ndarray:
+    """``a.max(axis=0)``, column by column (see :func:`column_min`)."""
+    return np.array([a[:, i].max() for i in range(a.shape[1])], dtype=a.dtype)
+
+
+def column_mean(a: np.ndarray) -> np.ndarray:
+    """``a.mean(axis=0)`` in float64, column by column (see :func:`column_min`)."""
+    return np.array([a[:, i].mean(dtype=np.float64) for i in range(a.shape[1])])
 
 
 def undistort_lut(device: Device, step: int = LUT_STEP) -> UndistortLut:

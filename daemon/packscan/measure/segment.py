@@ -4,6 +4,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from .geometry import column_min
+
 
 def footprint_indices(xy: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray, tuple[int, int], np.ndarray]:
     """Grid cells of belt-plane points.
@@ -12,7 +14,7 @@ def footprint_indices(xy: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarr
     and row of every point, the grid size, and the grid origin (2,) mm (the corner of
     cell (0, 0)).
     """
-    origin = xy.min(axis=0) - cell
+    origin = column_min(xy) - cell
     idx = ((xy - origin) / np.float32(cell)).astype(np.int32)
     nx, ny = int(idx[:, 0].max()) + 2, int(idx[:, 1].max()) + 2
     return idx[:, 0], idx[:, 1], (nx, ny), origin

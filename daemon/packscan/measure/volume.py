@@ -9,6 +9,7 @@ import numpy as np
 from scipy.ndimage import distance_transform_edt
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
+from .geometry import column_max, column_mean, column_min
 from .segment import fill_holes, footprint_indices
 
 
@@ -62,7 +63,8 @@ def height_field(points: np.ndarray, cell: float, max_cells: int = 1_000_000,
     where neither the object nor the belt was seen is hidden (a handle's shadow on the
     lid reaching its edge) and joins the footprint — where the belt is seen, it does not.
     """
-    span = np.ptp(points[:, :2], axis=0) + 4 * cell
+    xy = points[:, :2]
+    span = column_max(xy) - column_min(xy) + 4 * cell
     while (span[0] / cell) * (span[1] / cell) > max_cells:
         cell *= 1.5
     ix, iy, (nx, ny), origin = footprint_indices(points[:, :2], cell)
@@ -107,8 +109,8 @@ def _hidden_in_hull(footprint: np.ndarray, belt_xy: np.ndarray, origin: np.ndarr
     """Cells (ny, nx) of the footprint's convex hull seen as neither object nor belt,
     in regions at least 3 cells wide (the mixed pixels along an outline are narrower)."""
     ny, nx = footprint.shape
-    ys, xs = np.nonzero(footprint)
-    hull = cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32))
+    contours, _ = cv2.findContours(footprint.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    hull = cv2.convexHull(np.concatenate(contours))
     inside = np.zeros((ny, nx), np.uint8)
     cv2.fillConvexPoly(inside, hull, 1)
     bx = np.floor((belt_xy[:, 0] - origin[0]) / cell).astype(np.int64)
@@ -134,8 +136,8 @@ def thin_points(points: np.ndarray, max_points: int) -> np.ndarray:
     n = len(points)
     if n <= max_points:
         return np.arange(n)
-    lo = points.min(axis=0)
-    extent = np.ptp(points, axis=0).max()
+    lo = column_min(points)
+    extent = (column_max(points) - lo).max()
     voxel = extent / 400.0
     while True:
         key = np.floor((points - lo) / voxel).astype(np.int64)
@@ -223,8 +225,8 @@ def delaunay_volume(points: np.ndarray, normals: np.ndarray, seed: int = 0) -> D
     (``QJ``-like, far below the measurement noise) so it runs in O(n log n).
     """
     pts = np.asarray(points, dtype=np.float64)
-    centre = pts.mean(axis=0)
-    scale = float(np.ptp(pts, axis=0).max()) or 1.0
+    centre = column_mean(pts)
+    scale = float((column_max(pts) - column_min(pts)).max()) or 1.0
     rng = np.random.default_rng(seed)
     work = (pts - centre) + rng.uniform(-1e-6, 1e-6, pts.shape) * scale
     try:
