@@ -21,10 +21,11 @@ class MeasureOptions:
     were projected)."""
     saturation_margin: float = 0.0
     """A pixel is saturated when any image of a phase set reaches ``max − margin``."""
-    max_saturated_outline: float = 0.02
-    """Largest fraction of the object's image outline that may border saturated pixels
-    (a bright top close to the projector): beyond it the object may go on unseen into
-    the glare, and the capture is refused rather than measured short (1 disables)."""
+    max_glare_reach: float = 1.0
+    """mm: saturated pixels bordering the object (a bright top close to the projector)
+    may hide more of it; where that surface, continued under the glare, would reach
+    this far beyond the box (and no camera saw belt there) the capture is refused
+    rather than measured short (a large value disables the check)."""
     mixed_pixel_ratio: float = 0.6
     """A pixel whose finest-set modulation, relative to a coarse reference (coarsest set,
     else white − black), is below this fraction of the image's median straddles a depth

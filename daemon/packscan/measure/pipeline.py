@@ -13,6 +13,7 @@ from .box import (Box, curved_side_extents, extend_box, flank_circles, min_volum
                   pca_box, upright_box)
 from .decode import decode_camera
 from .geometry import undistort_lut
+from .glare import glare_reach
 from .options import MeasureOptions, check_options
 from .points import CameraPoints, camera_points
 from .segment import largest_object
@@ -128,13 +129,6 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         clip = "; ".join(f"{c.name}: {c.clipped}" for c in clouds if len(c.points))
         raise PackscanError(f"{where}: cameras: the object extends beyond every camera's image "
                             f"({clip} border): it cannot be measured whole")
-    glare = [c for c in clouds if c.saturated_outline > options.max_saturated_outline]
-    if capture.belt and glare:
-        worst = max(glare, key=lambda c: c.saturated_outline)
-        raise PackscanError(f"{where}: cameras: {worst.name}: {100 * worst.saturated_outline:.1f} % of "
-                            f"the object's outline borders saturated pixels (at most "
-                            f"{100 * options.max_saturated_outline:g} %): part of it may be unseen; "
-                            f"lower the exposure or the projector's brightness")
     if capture.belt:
         keep = largest_object(points, options.footprint_cell)
         points, owner, areas = points[keep], owner[keep], areas[keep]
@@ -157,7 +151,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             raise PackscanError(f"{where}: projector: the object extends beyond the projected "
                                 f"field ({beyond} edge): it cannot be measured whole")
         grown, growth = _grown_outline(outline, owner[_outline_mask(points, field_)], areas, owner,
-                                       clouds, pixel_mm, options, field_.area())
+                                       clouds, pixel_mm, options, field_.area(), points, field_)
         box = _fused_box(upright_box(np.concatenate(grown), top), grown)
         disc = outline_disc(outline, np.stack([c.centre[:2] for c in clouds]))
         if disc is not None:   # round: the disc's square, whatever the cameras missed of the rim
@@ -168,6 +162,11 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             circles = flank_circles(points[::max(1, len(points) // 50_000)], box)
             flank_box = box
             box = extend_box(box, curved_side_extents(points[:0], box, circles=circles))
+        reach = glare_reach(np.concatenate([c.glare_xy for c in clouds]), box, belt_xy)
+        if reach > options.max_glare_reach:
+            raise PackscanError(f"{where}: cameras: the object runs into saturated pixels that may "
+                                f"hide {reach:.1f} mm more of it (at most {options.max_glare_reach:g} "
+                                f"mm): lower the exposure or the projector's brightness")
         # the seed's box is reported beside the minimal one: ~50k points suffice
         pca = pca_box(_closed_by_footprint(points[::max(1, len(points) // 50_000)], field_))
     else:
@@ -273,13 +272,16 @@ def _outline_points(points: np.ndarray, field_) -> np.ndarray:
 
 def _grown_outline(outline: np.ndarray, outline_owner: np.ndarray, areas: np.ndarray,
                    owner: np.ndarray, clouds: list[CameraPoints], pixel_mm: float,
-                   options: MeasureOptions, single_area: float) -> tuple[list[np.ndarray], float]:
+                   options: MeasureOptions, single_area: float, points: np.ndarray,
+                   field_) -> tuple[list[np.ndarray], float]:
     """The fused footprint outline, every camera's hull grown by its own δ.
 
     Each camera's samples and straddle band give an unbiased footprint area (see
     :func:`_outline_growth`; with one camera ``single_area``, the height field's,
-    which also covers what a handle hides), hence its own δ; the union of the hulls, each grown by
-    its δ (Minkowski sum with a 32-gon), is the outline of the fused cloud.
+    which also covers what a handle hides; with several, each camera's own samples
+    plus the cells of the fused footprint inside its hull that it did not see), hence
+    its own δ; the union of the hulls, each grown by its δ (Minkowski sum with a
+    32-gon), is the outline of the fused cloud.
     Returns ``(one (m_i, 2) outline per camera, mean δ)``.
     """
     parts, deltas = [], []
@@ -289,13 +291,35 @@ def _grown_outline(outline: np.ndarray, outline_owner: np.ndarray, areas: np.nda
         mine = outline[outline_owner == i]
         if len(mine) < 3:
             continue
-        area = (single_area if len(clouds) == 1 else float(areas[owner == i].sum())) + cloud.edge_area
-        delta = _outline_growth(mine, area, cloud.pixel_mm or pixel_mm, options)
         hull = cv2.convexHull(np.ascontiguousarray(mine[:, :2], dtype=np.float32).reshape(-1, 1, 2))
+        if len(clouds) == 1:
+            area = single_area + cloud.edge_area
+        else:
+            area = (float(areas[owner == i].sum()) + cloud.edge_area
+                    + _unseen_in_hull(field_, points[owner == i], hull))
+        delta = _outline_growth(mine, area, cloud.pixel_mm or pixel_mm, options)
         hull = hull.reshape(-1, 2).astype(np.float64)
         parts.append((hull[:, None, :] + delta * circle[None]).reshape(-1, 2))
         deltas.append(delta)
     return parts, float(np.mean(deltas))
+
+
+def _unseen_in_hull(field_, mine: np.ndarray, hull: np.ndarray, border_cells: int = 2) -> float:
+    """Area (mm²) of the fused footprint's cells, inside one camera's outline ``hull``
+    (m, 1, 2) mm less ``border_cells``, that hold none of its samples ``mine`` (n, 3):
+    what the others saw and it did not (its handle's shadow)."""
+    ny, nx = field_.footprint.shape
+    seen = np.zeros(ny * nx, bool)
+    ix = ((mine[:, 0] - field_.origin[0]) / field_.cell).astype(np.int64)
+    iy = ((mine[:, 1] - field_.origin[1]) / field_.cell).astype(np.int64)
+    ok = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+    seen[iy[ok] * nx + ix[ok]] = True
+    inside = np.zeros((ny, nx), np.uint8)
+    cells = ((hull.reshape(-1, 2) - field_.origin) / field_.cell).round().astype(np.int32)
+    cv2.fillConvexPoly(inside, cells, 1)
+    inside = cv2.erode(inside, np.ones((3, 3), np.uint8), iterations=border_cells).astype(bool)
+    unseen = inside & field_.footprint & ~seen.reshape(ny, nx)
+    return float(np.count_nonzero(unseen)) * field_.cell ** 2
 
 
 def _fused_box(box: Box, outlines: list[np.ndarray], agree_mm: float = 3.0) -> Box:

@@ -16,8 +16,8 @@ from .decode import AxisDecode, decode_camera, saturated_mask
 from .geometry import (UndistortLut, camera_rays, normalised_map, reference_plane_model,
                        triangulate_plane, triangulate_reference_plane, triangulate_uv,
                        undistort, undistort_lut)
+from .glare import glare_continuation
 from .options import MeasureOptions
-from .segment import fill_holes
 
 
 @dataclass
@@ -42,7 +42,8 @@ class CameraPoints:
     edge_area: float = 0.0
     clipped: str = ""  # the image borders the object's samples touch ("left", "top", ...)
     belt_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.float32))
-    saturated_outline: float = 0.0  # fraction of the object's image outline beside saturated pixels
+    glare_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.float32))
+    """(g, 2) float32 mm: where the object would go on under saturated pixels bordering it."""
 
     @classmethod
     def empty(cls, name: str, centre: np.ndarray) -> "CameraPoints":
@@ -52,7 +53,7 @@ class CameraPoints:
     def subset(self, keep: np.ndarray) -> "CameraPoints":
         return CameraPoints(self.name, self.points[keep], self.pixels[keep], self.centre,
                             self.noise_mm, self.pixel_mm, self.area[keep], self.decode_ms,
-                            self.edge_area, self.clipped, self.belt_xy, self.saturated_outline)
+                            self.edge_area, self.clipped, self.belt_xy, self.glare_xy)
 
 
 def _triangulate(dec: dict[str, AxisDecode], valid: np.ndarray, x0: int, y0: int, step: int,
@@ -266,14 +267,19 @@ def camera_points(images: np.ndarray, patterns: list[Pattern], camera: Camera,
         low = pts[:, 2] <= options.belt_threshold
         on_belt[yy[low], xx[low]] = True
         edge_area = straddle_area(usable, on_belt, float(np.median(area[::7])))
-    saturated = saturated_outline(usable, _saturated_pixels(region, patterns, options)) if belt else 0.0
+    glare_xy = np.zeros((0, 2), np.float32)
+    if belt:
+        height_img = np.full(valid.shape, np.nan, dtype=np.float32)
+        height_img[yy[keep], xx[keep]] = pts[keep, 2]
+        glare_xy = glare_continuation(usable, _saturated_pixels(region, patterns, options),
+                                      height_img, normalised, camera)
     noise = depth_noise(np.where(depth_img > 0, depth_img, np.nan))
     f = float(np.asarray(camera.K)[0, 0])
     pixel_mm = float(np.median(depth[keep][::7])) / f if keep.any() else 0.0
     return CameraPoints(camera.name, pts[keep], pixels[keep], camera.centre_world(), noise,
                         pixel_mm, area, decode_ms, edge_area,
                         touched_borders(pixels[keep], (width, height)) if belt else "", belt_xy,
-                        saturated)
+                        glare_xy)
 
 
 def _saturated_pixels(images: np.ndarray, patterns: list[Pattern], options: MeasureOptions) -> np.ndarray:
@@ -281,20 +287,6 @@ def _saturated_pixels(images: np.ndarray, patterns: list[Pattern], options: Meas
     phase_sets, _, _ = group_patterns(patterns)
     indices = sorted(i for pset in phase_sets for i in pset.indices)
     return saturated_mask(images[indices], options.saturation_margin)
-
-
-def saturated_outline(obj: np.ndarray, saturated: np.ndarray) -> float:
-    """Fraction of the outline of the object's image region ``obj`` (H, W) bool — its
-    holes filled: a glint inside the top is harmless — that borders ``saturated``
-    pixels (H, W) bool. Where it does, the object may go on unseen into the glare."""
-    if not obj.any():
-        return 0.0
-    solid = fill_holes(obj).astype(np.uint8)
-    cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
-    outline = solid.astype(bool) & ~cv2.erode(solid, cross, borderType=cv2.BORDER_CONSTANT,
-                                              borderValue=0).astype(bool)
-    glare = cv2.dilate((saturated & ~solid.astype(bool)).astype(np.uint8), cross).astype(bool)
-    return float(np.count_nonzero(outline & glare)) / max(1, int(np.count_nonzero(outline)))
 
 
 def touched_borders(pixels: np.ndarray, size: tuple[int, int], margin: int = 2) -> str:

@@ -161,14 +161,39 @@ def test_a_region_seen_as_neither_object_nor_belt_inside_the_hull_joins_the_foot
     assert seen.area() == pytest.approx(90 * 60, rel=0.03)
 
 
-def test_saturated_outline_counts_glare_at_the_edge_not_a_glint_inside():
-    from packscan.measure.points import saturated_outline
+class _Overhead:
+    """A camera 1000 mm above the belt origin looking down (normalised = mm / 1000)."""
+    R = np.diag([1.0, -1.0, -1.0])
+    t = np.array([0.0, 0.0, 1000.0])
 
+    def centre_world(self):
+        return -self.R.T @ self.t
+
+
+def _overhead_view(shape=(60, 80)):
+    ys, xs = np.mgrid[0:shape[0], 0:shape[1]]
+    # pixel (x, y) sees the belt point (x, -y) mm at z = 0; the 100 mm high top (x, -y)·0.9
+    return np.stack([xs / 1000.0, ys / 1000.0], axis=-1).astype(np.float32)
+
+
+def test_glare_inside_the_object_is_harmless_glare_at_its_edge_continues_its_surface():
+    from packscan.measure.box import Box
+    from packscan.measure.glare import glare_continuation, glare_reach
+
+    normalised = _overhead_view()
     obj = np.zeros((60, 80), bool)
-    obj[10:50, 10:70] = True
+    obj[10:50, 10:60] = True                        # a top 100 mm above the belt
+    height = np.where(obj, np.float32(100.0), np.float32(np.nan))
     glint = np.zeros_like(obj)
-    glint[25:30, 30:35] = True                 # a highlight inside the top
-    assert saturated_outline(obj & ~glint, glint) == 0.0
+    glint[25:30, 30:35] = True
+    assert len(glare_continuation(obj & ~glint, glint, height, normalised, _Overhead())) == 0
     glare = np.zeros_like(obj)
-    glare[10:50, 70:78] = True                 # the object runs on into the glare
-    assert saturated_outline(obj, glare) == pytest.approx(40 / 196, rel=0.1)
+    glare[10:50, 60:70] = True                      # the top runs on into the glare
+    xy = glare_continuation(obj, glare, height, normalised, _Overhead())
+    assert len(xy) == 400
+    # seen from 1000 mm, a pixel at the 100 mm top covers 0.9 mm: the glare reaches 0.9·69
+    assert xy[:, 0].max() == pytest.approx(0.9 * 69, abs=0.01)
+    box = Box(0.9 * 50, 0.9 * 40, 100.0, np.array([0.9 * 34.5, -0.9 * 29.5, 50.0]), np.eye(3))
+    assert glare_reach(xy, box, np.zeros((0, 2), np.float32)) == pytest.approx(0.9 * 10, abs=0.5)
+    # where a camera saw the belt, the object does not go on
+    assert glare_reach(xy, box, xy.copy()) == 0.0

@@ -173,9 +173,9 @@ def test_an_upright_bottle_box_is_its_whole_round_footprint(cameras):
 def test_an_object_running_into_saturated_pixels_is_refused_not_measured_short():
     """Its far end, lit near the projector, saturates: measured, it came out 10 mm
     short (26 % of its volume); refused, the part gets VERDICT 4 and the reason."""
-    with pytest.raises(PackscanError, match=r"cameras: cam0: .* % of the object's outline borders "
-                                            r"saturated pixels .*lower the exposure"):
+    with pytest.raises(PackscanError, match=r"cameras: the object runs into saturated pixels that "
+                                            r"may hide (9|10)\.\d mm more of it .*lower the exposure"):
         measure_capture(capture_of("box_tall_glare", 1, 19))
     # the check can be switched off; the measurement is then short
-    m = measure_capture(capture_of("box_tall_glare", 1, 19), MeasureOptions(max_saturated_outline=1.0))
+    m = measure_capture(capture_of("box_tall_glare", 1, 19), MeasureOptions(max_glare_reach=1e6))
     assert m.box.length < _truth(capture_of("box_tall_glare", 1, 19))["box"]["length"] - 3.0

@@ -1,0 +1,85 @@
+"""Saturated pixels beside the object: where it may go on unseen (pure functions).
+
+A bright top close to the projector can saturate the camera: those pixels decode to
+nothing, and an object that runs into the glare is measured short (a 263 mm box
+lost 10 mm of its length so). Glare inside the object's image is harmless (the
+footprint's holes are filled); glare on its outline is not, if the surface could
+continue under it beyond the box. :func:`glare_continuation` puts every glare pixel
+that borders the object on the plane of the object's surface beside it — where that
+surface would be, if it went on — and :func:`glare_reach` says how far beyond a box
+such continuations lie, leaving out places a camera saw as belt.
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from .geometry import camera_rays, small_matmul
+from .segment import fill_holes
+
+MAX_GLARE_SAMPLES = 20_000
+
+
+def glare_continuation(obj: np.ndarray, saturated: np.ndarray, height: np.ndarray,
+                       normalised: np.ndarray, camera) -> np.ndarray:
+    """Belt-plane positions (m, 2) float32 mm where the object's surface would be under
+    the glare that borders it.
+
+    ``obj`` (H, W) bool the object's pixels; ``saturated`` (H, W) bool; ``height``
+    (H, W) float32 z mm of the object's pixels (NaN elsewhere); ``normalised`` (H, W, 2)
+    the pixels' normalised undistorted coordinates; ``camera`` its pose. Each glare
+    region outside the object's (hole-filled) image that touches its outline is put on
+    the plane z = mean height of the object pixels it touches (at most
+    :data:`MAX_GLARE_SAMPLES` pixels, evenly thinned).
+    """
+    if not obj.any() or not saturated.any():
+        return np.zeros((0, 2), np.float32)
+    solid = fill_holes(obj).astype(np.uint8)
+    glare = (saturated & ~solid.astype(bool)).astype(np.uint8)
+    if not glare.any():
+        return np.zeros((0, 2), np.float32)
+    count, labels = cv2.connectedComponents(glare, connectivity=8)
+    cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+    outline = solid.astype(bool) & ~cv2.erode(solid, cross, borderType=cv2.BORDER_CONSTANT,
+                                              borderValue=0).astype(bool)
+    # the glare region each outline pixel touches (labels spread by one pixel)
+    touching = cv2.dilate(labels.astype(np.float32), cross).astype(np.int32)
+    contact = outline & (touching > 0) & np.isfinite(height)
+    if not contact.any():
+        return np.zeros((0, 2), np.float32)
+    which = touching[contact]
+    total = np.bincount(which, weights=height[contact], minlength=count)
+    hits = np.bincount(which, minlength=count)
+    plane = np.where(hits > 0, total / np.maximum(hits, 1), np.nan)
+    ys, xs = np.nonzero(labels > 0)
+    z = plane[labels[ys, xs]]
+    ys, xs, z = ys[np.isfinite(z)], xs[np.isfinite(z)], z[np.isfinite(z)]
+    step = max(1, len(ys) // MAX_GLARE_SAMPLES)
+    ys, xs, z = ys[::step], xs[::step], z[::step]
+    centre, directions = camera_rays(camera, normalised, xs, ys)
+    d = directions.astype(np.float64)
+    s = (z - centre[2]) / np.where(np.abs(d[:, 2]) > 1e-9, d[:, 2], np.nan)
+    xy = centre[:2] + s[:, None] * d[:, :2]
+    return xy[np.all(np.isfinite(xy), axis=1)].astype(np.float32)
+
+
+def glare_reach(glare_xy: np.ndarray, box, belt_xy: np.ndarray, cell: float = 2.0) -> float:
+    """How far (mm) the surface under the glare could reach beyond the upright ``box``'s
+    sides, not counting glare positions in a ``cell`` mm cell where a camera saw the
+    belt (``belt_xy`` (k, 2) mm). 0 when it stays inside."""
+    if len(glare_xy) == 0:
+        return 0.0
+    xy = glare_xy.astype(np.float64)
+    if len(belt_xy):
+        xy = xy[~np.isin(_cell_keys(xy, cell), _cell_keys(belt_xy.astype(np.float64), cell))]
+        if len(xy) == 0:
+            return 0.0
+    local = small_matmul(xy - box.center[:2], box.axes[:2, :2].T)
+    half = np.array([box.length, box.width]) / 2.0
+    return float(max(0.0, (np.abs(local) - half).max()))
+
+
+def _cell_keys(xy: np.ndarray, cell: float) -> np.ndarray:
+    """One int64 per ``cell`` mm square of the belt plane, for points (n, 2) mm."""
+    ij = np.floor(xy / cell).astype(np.int64)
+    return ij[:, 0] * (1 << 32) + ij[:, 1]
