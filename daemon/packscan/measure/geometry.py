@@ -107,13 +107,16 @@ def undistort(lut: UndistortLut, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarr
     fy = np.clip(y / lut.step, 0, gh - 1.000001)
     ix = fx.astype(np.int64)
     iy = fy.astype(np.int64)
-    ax = (fx - ix)[..., None]
-    ay = (fy - iy)[..., None]
-    g = lut.grid
-    top = g[iy, ix] * (1 - ax) + g[iy, ix + 1] * ax
-    bottom = g[iy + 1, ix] * (1 - ax) + g[iy + 1, ix + 1] * ax
-    out = top * (1 - ay) + bottom * ay
-    return out[..., 0], out[..., 1]
+    ax, ay = fx - ix, fy - iy
+    # flat look-ups per coordinate: numpy 2.4 is slow on (n, 2) x (n, 1) broadcasts
+    corner = iy * gw + ix
+    out = []
+    for c in range(2):
+        g = np.ascontiguousarray(lut.grid[..., c]).ravel()
+        top = g[corner] * (1 - ax) + g[corner + 1] * ax
+        bottom = g[corner + gw] * (1 - ax) + g[corner + gw + 1] * ax
+        out.append(top * (1 - ay) + bottom * ay)
+    return out[0], out[1]
 
 
 def normalised_map(device: Device, step: int = LUT_STEP,
