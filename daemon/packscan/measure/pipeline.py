@@ -155,6 +155,10 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         box = _fused_box(upright_box(np.concatenate(grown), top), grown)
         disc = outline_disc(outline, np.stack([c.centre[:2] for c in clouds]))
         if disc is not None:   # round: the disc's square, whatever the cameras missed of the rim
+            seen_area = field_.area() + edge_area
+            if len(clouds) == 1 and seen_area >= 0.98 * disc.area:
+                # the whole disc was sampled: its unbiased area sets the radius
+                disc = replace(disc, radius=float(np.sqrt(seen_area / np.pi)))
             side = 2.0 * disc.radius
             box = Box(side, side, top, np.array([*disc.center, top / 2.0]), box.axes)
             circles, flank_box = [], box

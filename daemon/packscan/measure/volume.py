@@ -84,14 +84,18 @@ def height_field(points: np.ndarray, cell: float, max_cells: int = 1_000_000,
     measured = count > 0
     footprint = cv2.morphologyEx(measured.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
     footprint = fill_holes(footprint)
+    hidden = None
     if belt_xy is not None and footprint.any():
-        footprint |= _hidden_in_hull(footprint, belt_xy, origin, cell)
+        hidden = _hidden_in_hull(footprint, belt_xy, origin, cell)
+        footprint |= hidden
     height = np.zeros((ny, nx), dtype=np.float32)
     height[measured] = total[measured] / count[measured]
     missing = footprint & ~measured
     if missing.any():
         _, (ry, rx) = distance_transform_edt(~measured, return_indices=True)
         height[missing] = height[ry[missing], rx[missing]]
+    if hidden is not None and hidden.any():
+        _fill_hidden(height, hidden, measured)
     height[~footprint] = 0.0
     coverage = None
     if areas is not None:
@@ -102,6 +106,29 @@ def height_field(points: np.ndarray, cell: float, max_cells: int = 1_000_000,
             coverage = np.maximum(coverage, np.bincount(flat[sel], weights=areas[sel], minlength=nx * ny))
         coverage = coverage.reshape(ny, nx).astype(np.float32)
     return HeightField(height, footprint, float(cell), origin, coverage)
+
+
+def _fill_hidden(height: np.ndarray, hidden: np.ndarray, measured: np.ndarray,
+                 quantile: float = 25.0) -> None:
+    """Heights of each hidden region (in place): a low quantile of the measured cells
+    around it. It lies in the shadow of what stands higher (a handle, a bottle's neck),
+    so the surface it continues is the lower one beside it, not the nearest cell."""
+    count, labels = cv2.connectedComponents(hidden.astype(np.uint8), connectivity=8)
+    ring = cv2.dilate(labels.astype(np.float32), np.ones((3, 3), np.uint8)).astype(np.int32)
+    border = (ring > 0) & measured
+    if not border.any():
+        return
+    which, values = ring[border], height[border]
+    order = np.argsort(which, kind="stable")
+    which, values = which[order], values[order]
+    starts = np.searchsorted(which, np.arange(1, count))
+    ends = np.searchsorted(which, np.arange(1, count), side="right")
+    level = np.zeros(count, np.float32)
+    for k, (a, b) in enumerate(zip(starts, ends), start=1):   # one per region: a few
+        if b > a:
+            level[k] = np.percentile(values[a:b], quantile)
+    fill = hidden & (level[labels] > 0)
+    height[fill] = level[labels[fill]]
 
 
 def _hidden_in_hull(footprint: np.ndarray, belt_xy: np.ndarray, origin: np.ndarray,

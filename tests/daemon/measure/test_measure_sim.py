@@ -39,12 +39,15 @@ def test_box_dimensions_and_volumes(name):
 
 
 def test_upright_cylinder_volume_and_box():
+    """A rim seen all round: the disc's radius comes from its sampled area (unbiased),
+    not from the outermost samples (+0.6 mm)."""
     capture = capture_of("tin")
     m = measure_capture(capture)
     truth = _truth(capture)
-    assert m.volume == pytest.approx(truth["volume"], rel=0.02)
+    assert m.volume == pytest.approx(truth["volume"], rel=0.01)
     box = m.to_json()["box"]
-    _assert_sides_within(box, truth["box"], 1.0)
+    _assert_sides_within(box, truth["box"], 0.3)
+    assert box["volume"] == pytest.approx(truth["box"]["volume"], rel=0.01)
 
 
 def test_handle_is_inside_the_cuboid():
