@@ -247,6 +247,46 @@ def curved_side_extents(points: np.ndarray, box: Box, band: float = 15.0, segmen
     return reach
 
 
+def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, belt_xy: np.ndarray,
+                       max_gap: float = 4.0, margin: float = 0.25) -> np.ndarray:
+    """``reach`` (4,) mm of :func:`curved_side_extents`, moved out to where the belt is
+    first seen beside a rounded flank when that is close.
+
+    A flank that runs down to the belt (a pouch's seam) turns too steep to be lit well
+    before it ends: the circle through what is seen falls short of it. The belt the
+    camera sees beside it bounds the object: where the first belt sample lies within
+    ``max_gap`` mm of the flank's outermost sample, the flank ends there (less
+    ``margin``). Only flanks whose circle runs on below the belt count (the flank meets
+    the belt steeply); a circle resting on it is a lying bottle, whose bulge hides the
+    belt under it and lets the camera see the belt beyond its widest line. Farther
+    than ``max_gap``, the belt is seen past a part the camera cannot see (its far
+    side), and the circle stands. ``box`` is the box the circles were fitted against;
+    ``belt_xy`` (k, 2) mm.
+    """
+    reach = np.asarray(reach, dtype=float).copy()
+    if not circles or len(belt_xy) == 0:
+        return reach
+    local = small_matmul(belt_xy.astype(np.float64) - box.center[:2], box.axes[:2, :2].T)
+    half = np.array([box.length, box.width]) / 2
+    for side in range(4):
+        mine = [c for c in circles if c.side == side and c.zc - c.r < -max(3.0, 0.1 * c.r)]
+        if not mine:
+            continue
+        axis, odd = divmod(side, 2)
+        t = (-1.0 if odd else 1.0) * local[:, axis] - half[axis]
+        along = local[:, 1 - axis]
+        firsts = []
+        for c in mine:
+            beside = (along >= c.along[0]) & (along < c.along[1]) & (t > c.t_last)
+            if beside.any():
+                first = float(t[beside].min())
+                if first - c.t_last <= max_gap:
+                    firsts.append(first)
+        if len(firsts) * 2 > len(mine):   # most of the side's segments agree
+            reach[side] = max(reach[side], float(np.median(firsts)) - margin)
+    return reach
+
+
 def extend_box(box: Box, reach: np.ndarray) -> Box:
     """``box`` with its four sides moved out by ``reach`` (+L, −L, +W, −W), mm."""
     if not np.any(reach):

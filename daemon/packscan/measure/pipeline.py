@@ -9,8 +9,8 @@ import numpy as np
 
 from ..capture import Capture
 from ..errors import PackscanError
-from .box import (Box, curved_side_extents, extend_box, flank_circles, min_volume_box, outline_disc,
-                  pca_box, upright_box)
+from .box import (Box, belt_bounded_reach, curved_side_extents, extend_box, flank_circles,
+                  min_volume_box, outline_disc, pca_box, upright_box)
 from .decode import decode_camera
 from .geometry import undistort_lut
 from .glare import glare_reach
@@ -165,7 +165,9 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         else:
             circles = flank_circles(points[::max(1, len(points) // 50_000)], box)
             flank_box = box
-            box = extend_box(box, curved_side_extents(points[:0], box, circles=circles))
+            reach = belt_bounded_reach(curved_side_extents(points[:0], box, circles=circles),
+                                       circles, box, belt_xy)
+            box = extend_box(box, reach)
         reach = glare_reach(np.concatenate([c.glare_xy for c in clouds]), box, belt_xy)
         if reach > options.max_glare_reach:
             raise PackscanError(f"{where}: cameras: the object runs into saturated pixels that may "

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from packscan.measure.box import min_area_rectangle, min_volume_box, outline_disc, pca_box
+from packscan.measure.box import (Box, FlankCircle, belt_bounded_reach, min_area_rectangle,
+                                  min_volume_box, outline_disc, pca_box)
 from packscan.measure.volume import (delaunay_volume, height_field, heightfield_volume,
                                      quadric_normals, thin_points)
 
@@ -197,3 +198,18 @@ def test_glare_inside_the_object_is_harmless_glare_at_its_edge_continues_its_sur
     assert glare_reach(xy, box, np.zeros((0, 2), np.float32)) == pytest.approx(0.9 * 10, abs=0.5)
     # where a camera saw the belt, the object does not go on
     assert glare_reach(xy, box, xy.copy()) == 0.0
+
+
+@pytest.mark.parametrize("zc, r, belt_at, moved", [
+    (7.0, 35.0, 1.0, True),     # a pouch's flank, its circle running on below the belt
+    (7.0, 35.0, 5.0, False),    # the belt seen too far out: the far side, unseen
+    (40.0, 40.0, 1.0, False),   # a lying bottle resting on the belt: its circle stands
+])
+def test_a_steep_flank_ends_where_the_belt_is_first_seen_beside_it(zc, r, belt_at, moved):
+    box = Box(200.0, 100.0, 45.0, np.array([0.0, 0.0, 22.5]), np.eye(3))
+    circle = FlankCircle(0, (-50.0, 50.0), tc=-r, zc=zc, r=r, t_last=-2.0)
+    ys = np.linspace(-45, 45, 50)
+    belt = np.stack([np.full(50, 100.0 + belt_at), ys], axis=1).astype(np.float32)
+    reach = belt_bounded_reach(np.array([-1.0, 0.0, 0.0, 0.0]), [circle], box, belt)
+    assert reach[0] == pytest.approx(belt_at - 0.25 if moved else -1.0)
+    assert np.all(reach[1:] == 0.0)

@@ -182,3 +182,13 @@ def test_an_object_running_into_saturated_pixels_is_refused_not_measured_short()
     # the check can be switched off; the measurement is then short
     m = measure_capture(capture_of("box_tall_glare", 1, 19), MeasureOptions(max_glare_reach=1e6))
     assert m.box.length < _truth(capture_of("box_tall_glare", 1, 19))["box"]["length"] - 3.0
+
+
+def test_a_pouch_flank_ends_where_the_belt_is_first_seen():
+    """The steep lower flank is too dark to decode; the belt seen beside it bounds the
+    pouch (one camera: L -2.1, W -3.1 mm by the circle alone)."""
+    capture = capture_of("pouch")
+    m = measure_capture(capture)
+    truth = _truth(capture)
+    _assert_sides_within(m.to_json()["box"], truth["box"], 2.0)
+    assert m.volume == pytest.approx(truth["volume"], rel=0.02)
