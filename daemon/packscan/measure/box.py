@@ -260,8 +260,8 @@ def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, 
     the belt steeply); a circle resting on it is a lying bottle, whose bulge hides the
     belt under it and lets the camera see the belt beyond its widest line. Farther
     than ``max_gap``, the belt is seen past a part the camera cannot see (its far
-    side), and the circle stands. ``box`` is the box the circles were fitted against;
-    ``belt_xy`` (k, 2) mm.
+    side): the circle stands, but never reaches beyond that belt. ``box`` is the box
+    the circles were fitted against; ``belt_xy`` (k, 2) mm.
     """
     reach = np.asarray(reach, dtype=float).copy()
     if not circles or len(belt_xy) == 0:
@@ -275,15 +275,16 @@ def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, 
         axis, odd = divmod(side, 2)
         t = (-1.0 if odd else 1.0) * local[:, axis] - half[axis]
         along = local[:, 1 - axis]
-        firsts = []
+        near, far = [], []
         for c in mine:
             beside = (along >= c.along[0]) & (along < c.along[1]) & (t > c.t_last)
             if beside.any():
                 first = float(t[beside].min())
-                if first - c.t_last <= max_gap:
-                    firsts.append(first)
-        if len(firsts) * 2 > len(mine):   # most of the side's segments agree
-            reach[side] = max(reach[side], float(np.median(firsts)) - margin)
+                (near if first - c.t_last <= max_gap else far).append(first)
+        if len(near) * 2 > len(mine):     # most of the side's segments agree
+            reach[side] = max(reach[side], float(np.median(near)) - margin)
+        elif near or far:                 # never beyond the belt seen beside it
+            reach[side] = min(reach[side], float(np.median(near + far)) - margin)
     return reach
 
 
