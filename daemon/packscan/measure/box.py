@@ -248,9 +248,10 @@ def curved_side_extents(points: np.ndarray, box: Box, band: float = 15.0, segmen
 
 
 def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, belt_xy: np.ndarray,
-                       max_gap: float = 4.0, margin: float = 0.25) -> np.ndarray:
+                       max_gap: float = 4.0, margin: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
     """``reach`` (4,) mm of :func:`curved_side_extents`, moved out to where the belt is
-    first seen beside a rounded flank when that is close.
+    first seen beside a rounded flank when that is close; and the standard uncertainty
+    (4,) mm that the extrapolation leaves on each side's position.
 
     A flank that runs down to the belt (a pouch's seam) turns too steep to be lit well
     before it ends: the circle through what is seen falls short of it. The belt the
@@ -262,11 +263,16 @@ def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, 
     than ``max_gap``, the belt is seen past a part the camera cannot see (its far
     side): the circle stands, but never reaches beyond that belt. ``box`` is the box
     the circles were fitted against; ``belt_xy`` (k, 2) mm.
+
+    Uncertainty: a side bounded by the belt lies between the outermost sample and the
+    belt, ``gap/√12``; a steep flank's circle is a guess over the whole band it
+    bridges, ``band/√3``; a circle resting on the belt is the shape itself (0 here).
     """
     reach = np.asarray(reach, dtype=float).copy()
-    if not circles or len(belt_xy) == 0:
-        return reach
-    local = small_matmul(belt_xy.astype(np.float64) - box.center[:2], box.axes[:2, :2].T)
+    doubt = np.zeros(4)
+    if not circles:
+        return reach, doubt
+    local = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2) - box.center[:2], box.axes[:2, :2].T)
     half = np.array([box.length, box.width]) / 2
     for side in range(4):
         mine = [c for c in circles if c.side == side and c.zc - c.r < -max(3.0, 0.1 * c.r)]
@@ -281,11 +287,15 @@ def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, 
             if beside.any():
                 first = float(t[beside].min())
                 (near if first - c.t_last <= max_gap else far).append(first)
+        last = max(c.t_last for c in mine)
         if len(near) * 2 > len(mine):     # most of the side's segments agree
             reach[side] = max(reach[side], float(np.median(near)) - margin)
-        elif near or far:                 # never beyond the belt seen beside it
+            doubt[side] = (float(np.median(near)) - last) / np.sqrt(12.0)
+            continue
+        if near or far:                   # never beyond the belt seen beside it
             reach[side] = min(reach[side], float(np.median(near + far)) - margin)
-    return reach
+        doubt[side] = max(0.0, reach[side] - last) / np.sqrt(3.0)
+    return reach, doubt
 
 
 def extend_box(box: Box, reach: np.ndarray) -> Box:
@@ -308,6 +318,7 @@ class Disc:
 
     center: np.ndarray
     radius: float
+    spread: float = 0.0   # mm between the estimates of the radius (rim refitted vs. enclosing)
 
     @property
     def area(self) -> float:
@@ -362,4 +373,4 @@ def outline_disc(outline: np.ndarray, views: np.ndarray | None = None, tolerance
     r2 = float(fitted @ fitted - coef[2])
     if not r2 > 0 or abs(np.sqrt(r2) - radius) > tolerance:
         return Disc(centre, float(radius))
-    return Disc(fitted, float(np.sqrt(r2)))
+    return Disc(fitted, float(np.sqrt(r2)), float(abs(np.sqrt(r2) - radius)))

@@ -158,16 +158,18 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             seen_area = field_.area() + edge_area
             if len(clouds) == 1 and seen_area >= 0.98 * disc.area:
                 # the whole disc was sampled: its unbiased area sets the radius
-                disc = replace(disc, radius=float(np.sqrt(seen_area / np.pi)))
+                disc = replace(disc, radius=float(np.sqrt(seen_area / np.pi)), spread=0.0)
             side = 2.0 * disc.radius
             box = Box(side, side, top, np.array([*disc.center, top / 2.0]), box.axes)
             circles, flank_box = [], box
+            extrapolated = (disc.spread, disc.spread)   # the rim refitted: how sure it is (±)
         else:
             circles = flank_circles(points[::max(1, len(points) // 50_000)], box)
             flank_box = box
-            reach = belt_bounded_reach(curved_side_extents(points[:0], box, circles=circles),
-                                       circles, box, belt_xy)
+            reach, doubt = belt_bounded_reach(curved_side_extents(points[:0], box, circles=circles),
+                                              circles, box, belt_xy)
             box = extend_box(box, reach)
+            extrapolated = _per_dimension(doubt, flank_box, box)
         reach = glare_reach(np.concatenate([c.glare_xy for c in clouds]), box, belt_xy)
         if reach > options.max_glare_reach:
             raise PackscanError(f"{where}: cameras: the object runs into saturated pixels that may "
@@ -178,6 +180,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
     else:
         growth = top_spread = 0.0
         circles, flank_box, disc = [], None, None
+        extrapolated = (0.0, 0.0)
         box = min_volume_box(points)
         pca = pca_box(points)
     t_box = time.perf_counter()
@@ -211,7 +214,8 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
     top_points = int(np.count_nonzero(points[:, 2] > box.height - 3 * max(noise, 0.05))) if capture.belt else len(points)
     unc = box_uncertainty(box.length, box.width, box.height, noise_mm=noise, pixel_mm=pixel_mm,
                           top_points=top_points, top_spread=top_spread, calibration_relative=options.calibration_relative,
-                          calibration_mm=options.calibration_mm, coverage=options.coverage_factor)
+                          calibration_mm=options.calibration_mm, coverage=options.coverage_factor,
+                          extrapolated=extrapolated)
     end = time.perf_counter()
     timings = {"decode": decode_ms, "points": (t_points - start) * 1000.0 - decode_ms,
                "box": (t_box - t_points) * 1000.0, "volume": (t_volume - t_box) * 1000.0,
@@ -308,6 +312,14 @@ def _grown_outline(outline: np.ndarray, outline_owner: np.ndarray, areas: np.nda
         parts.append((hull[:, None, :] + delta * circle[None]).reshape(-1, 2))
         deltas.append(delta)
     return parts, float(np.mean(deltas))
+
+
+def _per_dimension(doubt: np.ndarray, flank_box: Box, box: Box) -> tuple[float, float]:
+    """Side uncertainties (4,) mm (+L, −L, +W, −W of ``flank_box``) as the length's and
+    the width's of ``box`` (in quadrature; :func:`extend_box` may have turned it)."""
+    along = float(np.hypot(doubt[0], doubt[1])), float(np.hypot(doubt[2], doubt[3]))
+    swapped = abs(float(box.axes[0] @ flank_box.axes[0])) < 0.5
+    return (along[1], along[0]) if swapped else along
 
 
 def _unseen_in_hull(field_, mine: np.ndarray, hull: np.ndarray, border_cells: int = 2) -> float:

@@ -23,7 +23,8 @@ class Uncertainty:
 def box_uncertainty(length: float, width: float, height: float, *, noise_mm: float,
                     pixel_mm: float, top_points: int, calibration_relative: float,
                     top_spread: float = 0.0,
-                    calibration_mm: float, coverage: float = 2.0) -> Uncertainty:
+                    calibration_mm: float, coverage: float = 2.0,
+                    extrapolated: tuple[float, float] = (0.0, 0.0)) -> Uncertainty:
     """Expanded uncertainty of a cuboid measured from sampled surface points.
 
     Standard uncertainties combined in quadrature, then multiplied by ``coverage``:
@@ -34,14 +35,17 @@ def box_uncertainty(length: float, width: float, height: float, *, noise_mm: flo
       i.e. a local average of ~100 points, never below ``noise_mm``/10), the belt
       plane (same), ``top_spread`` (how far the top stands above the surface just
       below it: artefacts it may come from) and the calibration offset;
-    - every dimension: the calibration scale ``calibration_relative`` × dimension.
+    - every dimension: the calibration scale ``calibration_relative`` × dimension;
+    - the length and the width: ``extrapolated`` (mm), the standard uncertainty their
+      sides carry from being placed beyond the outermost samples (a rounded flank the
+      cameras do not see to its end, a rim hidden behind a bottle's neck).
     The volume combines the relative uncertainties of the three dimensions.
     """
     side = np.sqrt((pixel_mm / np.sqrt(12.0)) ** 2 + noise_mm ** 2 + calibration_mm ** 2)
     top = max(noise_mm / np.sqrt(max(top_points, 1) / 100.0), noise_mm / 10.0) if top_points else noise_mm
     u = {}
-    for name, size, base in (("length", length, np.sqrt(2.0) * side),
-                             ("width", width, np.sqrt(2.0) * side),
+    for name, size, base in (("length", length, np.hypot(np.sqrt(2.0) * side, extrapolated[0])),
+                             ("width", width, np.hypot(np.sqrt(2.0) * side, extrapolated[1])),
                              ("height", height, np.sqrt(2 * top ** 2 + top_spread ** 2
                                                         + calibration_mm ** 2))):
         u[name] = float(np.hypot(base, calibration_relative * size))

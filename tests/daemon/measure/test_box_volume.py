@@ -210,7 +210,7 @@ def test_a_steep_flank_ends_where_the_belt_is_first_seen_beside_it(zc, r, belt_a
     circle = FlankCircle(0, (-50.0, 50.0), tc=-r, zc=zc, r=r, t_last=-2.0)
     ys = np.linspace(-45, 45, 50)
     belt = np.stack([np.full(50, 100.0 + belt_at), ys], axis=1).astype(np.float32)
-    reach = belt_bounded_reach(np.array([-1.0, 0.0, 0.0, 0.0]), [circle], box, belt)
+    reach, _ = belt_bounded_reach(np.array([-1.0, 0.0, 0.0, 0.0]), [circle], box, belt)
     assert reach[0] == pytest.approx(belt_at - 0.25 if moved else -1.0)
     assert np.all(reach[1:] == 0.0)
 
@@ -220,5 +220,7 @@ def test_a_steep_flank_never_reaches_beyond_the_belt_seen_beside_it():
     circle = FlankCircle(0, (-50.0, 50.0), tc=-40.0, zc=5.0, r=52.0, t_last=-3.0)
     belt = np.stack([np.full(50, 105.0), np.linspace(-45, 45, 50)], axis=1).astype(np.float32)
     # the circle's tangent 12 mm out; the belt is seen from 5 mm on (8 mm past the samples)
-    reach = belt_bounded_reach(np.array([12.0, 0.0, 0.0, 0.0]), [circle], box, belt)
+    reach, doubt = belt_bounded_reach(np.array([12.0, 0.0, 0.0, 0.0]), [circle], box, belt)
     assert reach[0] == pytest.approx(5.0 - 0.25)
+    # a guess over the 7.75 mm it bridges: the truth may be anywhere there
+    assert doubt[0] == pytest.approx(7.75 / np.sqrt(3.0)) and np.all(doubt[1:] == 0.0)

@@ -190,5 +190,9 @@ def test_a_pouch_flank_ends_where_the_belt_is_first_seen():
     capture = capture_of("pouch")
     m = measure_capture(capture)
     truth = _truth(capture)
-    _assert_sides_within(m.to_json()["box"], truth["box"], 2.0)
+    box = m.to_json()["box"]
+    _assert_sides_within(box, truth["box"], 2.0)
     assert m.volume == pytest.approx(truth["volume"], rel=0.02)
+    # extrapolated sides carry their doubt: the expanded uncertainty covers the error
+    for key in ("length", "width"):
+        assert abs(box[key] - truth["box"][key]) <= m.uncertainty.to_json()[key]
