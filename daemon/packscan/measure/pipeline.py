@@ -9,8 +9,9 @@ import numpy as np
 
 from ..capture import Capture
 from ..errors import PackscanError
-from .box import (Box, belt_bounded_reach, curved_side_extents, extend_box, flank_circles,
-                  min_volume_box, outline_disc, pca_box, upright_box)
+from .box import Box, min_volume_box, outline_disc, pca_box, upright_box
+from .flanks import (belt_bounded_reach, curved_side_extents, extend_box, flank_circles,
+                     silhouette_reach)
 from .decode import decode_camera
 from .geometry import undistort_lut
 from .glare import glare_reach
@@ -166,8 +167,13 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         else:
             circles = flank_circles(points[::max(1, len(points) // 50_000)], box)
             flank_box = box
-            reach, doubt = belt_bounded_reach(curved_side_extents(points[:0], box, circles=circles),
-                                              circles, box, belt_xy)
+            reach, doubt, settled = belt_bounded_reach(
+                curved_side_extents(points[:0], box, circles=circles), circles, box, belt_xy)
+            seen_to, seen_doubt = silhouette_reach(points[::max(1, len(points) // 50_000)], box,
+                                                   settled, belt_xy)
+            outreach = seen_to > reach   # the silhouette's flank outreaches the circle's
+            reach = np.where(outreach, seen_to, reach)
+            doubt = np.where(outreach, seen_doubt, doubt)
             box = extend_box(box, reach)
             extrapolated = _per_dimension(doubt, flank_box, box)
         reach = glare_reach(np.concatenate([c.glare_xy for c in clouds]), box, belt_xy)

@@ -281,7 +281,7 @@ def flank_correction(field: HeightField, box, circles, max_reach: float = 12.0,
     A height field fills every column down to the belt, but under a rounded flank
     whose widest point stands above the belt (a lying bottle) the column is hollow
     below the flank's lower arc, and beyond the outermost sample the flank is not seen
-    at all. For each :class:`~packscan.measure.box.FlankCircle` (side frame: t mm out
+    at all. For each :class:`~packscan.measure.flanks.FlankCircle` (side frame: t mm out
     of the box side, z up) that rests on the belt (its lowest point within
     ``max(RESTING_MM, RESTING_FRACTION·r)`` of it) the cells beyond the circle's centre
     lose the part below its lower arc, ``max(0, zc − √(r² − (t − tc)²))``, and the unseen band from the

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from packscan.measure.box import (Box, FlankCircle, belt_bounded_reach, min_area_rectangle,
-                                  min_volume_box, outline_disc, pca_box)
+from packscan.measure.box import Box, min_area_rectangle, min_volume_box, outline_disc, pca_box
+from packscan.measure.flanks import FlankCircle, belt_bounded_reach, silhouette_reach
 from packscan.measure.volume import (delaunay_volume, height_field, heightfield_volume,
                                      quadric_normals, thin_points)
 
@@ -210,7 +210,7 @@ def test_a_steep_flank_ends_where_the_belt_is_first_seen_beside_it(zc, r, belt_a
     circle = FlankCircle(0, (-50.0, 50.0), tc=-r, zc=zc, r=r, t_last=-2.0)
     ys = np.linspace(-45, 45, 50)
     belt = np.stack([np.full(50, 100.0 + belt_at), ys], axis=1).astype(np.float32)
-    reach, _ = belt_bounded_reach(np.array([-1.0, 0.0, 0.0, 0.0]), [circle], box, belt)
+    reach, _, _ = belt_bounded_reach(np.array([-1.0, 0.0, 0.0, 0.0]), [circle], box, belt)
     assert reach[0] == pytest.approx(belt_at - 0.25 if moved else -1.0)
     assert np.all(reach[1:] == 0.0)
 
@@ -220,7 +220,40 @@ def test_a_steep_flank_never_reaches_beyond_the_belt_seen_beside_it():
     circle = FlankCircle(0, (-50.0, 50.0), tc=-40.0, zc=5.0, r=52.0, t_last=-3.0)
     belt = np.stack([np.full(50, 105.0), np.linspace(-45, 45, 50)], axis=1).astype(np.float32)
     # the circle's tangent 12 mm out; the belt is seen from 5 mm on (8 mm past the samples)
-    reach, doubt = belt_bounded_reach(np.array([12.0, 0.0, 0.0, 0.0]), [circle], box, belt)
+    reach, doubt, _ = belt_bounded_reach(np.array([12.0, 0.0, 0.0, 0.0]), [circle], box, belt)
     assert reach[0] == pytest.approx(5.0 - 0.25)
     # a guess over the 7.75 mm it bridges: the truth may be anywhere there
     assert doubt[0] == pytest.approx(7.75 / np.sqrt(3.0)) and np.all(doubt[1:] == 0.0)
+
+
+def _side_profile(t, z, length=200.0):
+    """Points of a profile (t mm out of the +length side of a box 200 x 100 centred on
+    the origin, height z mm) repeated along the side."""
+    along = np.linspace(-45, 45, 60)
+    T, A = np.meshgrid(t, along)
+    Z = np.broadcast_to(z, T.shape)
+    return np.stack([length / 2 + T.ravel(), A.ravel(), Z.ravel()], axis=1).astype(np.float32)
+
+
+@pytest.mark.parametrize("shape", ["seam", "edge", "wall"])
+def test_a_far_flank_seen_to_its_silhouette_is_continued_to_the_belt(shape):
+    box = Box(200.0, 100.0, 40.0, np.array([0.0, 0.0, 20.0]), np.eye(3))
+    top_t = np.linspace(-40, -12, 60)
+    if shape == "seam":      # z² = 50·(0 − t), seen down to z = 20 (t = −8): the seam at t = 0
+        flank_t = np.linspace(-12, -8, 40)
+        t, z = np.concatenate([top_t, flank_t]), np.sqrt(50.0 * -np.concatenate([top_t, flank_t]))
+    elif shape == "edge":    # a flat top ending sharp at t = 0
+        t = np.linspace(-40, 0, 100)
+        z = np.full_like(t, 40.0)
+    else:                    # the wall below that edge, seen face on
+        t = np.concatenate([np.linspace(-40, 0, 100), np.zeros(40)])
+        z = np.concatenate([np.full(100, 40.0), np.linspace(1, 39, 40)])
+    points = _side_profile(t, z)
+    reach, doubt = silhouette_reach(points, box, np.array([False, True, True, True]),
+                                    np.zeros((0, 2), np.float32))
+    if shape == "seam":
+        assert reach[0] == pytest.approx(0.0, abs=1.0)      # 8 mm beyond the last sample
+        assert doubt[0] == pytest.approx(8.0 / np.sqrt(3.0), rel=0.15)
+    else:
+        assert reach[0] == 0.0 and doubt[0] == 0.0
+    assert np.all(reach[1:] == 0.0)

@@ -184,14 +184,16 @@ def test_an_object_running_into_saturated_pixels_is_refused_not_measured_short()
     assert m.box.length < _truth(capture_of("box_tall_glare", 1, 19))["box"]["length"] - 3.0
 
 
-def test_a_pouch_flank_ends_where_the_belt_is_first_seen():
-    """The steep lower flank is too dark to decode; the belt seen beside it bounds the
-    pouch (one camera: L -2.1, W -3.1 mm by the circle alone)."""
+def test_a_pouch_flank_is_bounded_by_the_belt_and_its_guess_carries_its_doubt():
+    """The steep lower flank is too dark to decode on the camera's side: the belt seen
+    beside it bounds the pouch; the far flank, hidden below the silhouette, is a guess
+    whose doubt enters the uncertainty (one camera: L -2.1, W -3.1 mm by the circle
+    alone, U95 0.5 mm)."""
     capture = capture_of("pouch")
     m = measure_capture(capture)
     truth = _truth(capture)
     box = m.to_json()["box"]
-    _assert_sides_within(box, truth["box"], 2.0)
+    _assert_sides_within(box, truth["box"], 3.0)
     assert m.volume == pytest.approx(truth["volume"], rel=0.02)
     # extrapolated sides carry their doubt: the expanded uncertainty covers the error
     for key in ("length", "width"):

@@ -1,0 +1,233 @@
+"""Rounded flanks beside an upright box: what a top view loses where a flank turns too
+steep to be lit or seen, and how far it reaches (pure functions, mm)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .box import Box
+from .geometry import small_matmul
+
+
+@dataclass(frozen=True)
+class FlankCircle:
+    """A rounded flank's profile beside one side of an upright box: in the side's
+    frame (``t`` mm out of the side, z mm up) the circle of centre ``(tc, zc)`` and
+    radius ``r``; it holds for ``along`` (lo, hi) mm along the side (box frame);
+    ``t_last`` is the outermost sample. ``side``: 0 +length, 1 −length, 2 +width,
+    3 −width."""
+
+    side: int
+    along: tuple[float, float]
+    tc: float
+    zc: float
+    r: float
+    t_last: float
+
+    @property
+    def reach(self) -> float:
+        return self.tc + self.r
+
+
+def flank_circles(points: np.ndarray, box: Box, band: float = 15.0, segments: int = 8) -> list[FlankCircle]:
+    """The rounded flanks of an object beside the sides of an upright ``box``.
+
+    A top view loses a rounded flank (a lying bottle, a pouch) where it turns too steep
+    to be lit: the outermost samples stop short of the vertical tangent. Per side and
+    per ``segments`` along it, the outer ``band`` mm of the profile (distance out of
+    the box against height) is fitted with a circle (algebraic least squares); it
+    counts where the profile clearly falls away (≥ 3 mm over the band, steepening
+    outwards) and the fit is good. Flat tops with sharp edges (boxes, tins) never
+    qualify. ``points`` (n, 3) mm.
+    """
+    local = small_matmul(points - box.center.astype(points.dtype), box.axes.T)
+    half = np.array([box.length, box.width]) / 2
+    near = ((np.abs(local[:, 0]) > half[0] - band) | (np.abs(local[:, 1]) > half[1] - band))
+    points, local = points[near], local[near]
+    found = []
+    for side in range(4):
+        axis, sign = divmod(side, 2)
+        sign = 1.0 if sign == 0 else -1.0
+        t = sign * local[:, axis] - half[axis]          # ≤ 0 inside, 0 at the side
+        along = local[:, 1 - axis]
+        sel = t > -band
+        if np.count_nonzero(sel) < 50:
+            continue
+        t, along, z = t[sel], along[sel], points[sel, 2]
+        edges = np.linspace(-half[1 - axis], half[1 - axis], segments + 1)
+        seg = np.clip(np.searchsorted(edges, along) - 1, 0, segments - 1)
+        for k in range(segments):
+            m = seg == k
+            if np.count_nonzero(m) < 30:
+                continue
+            tk, zk = t[m].astype(np.float64), z[m].astype(np.float64)
+            outer = tk > tk.max() - 2.0
+            inner = tk < -band + 3.0
+            if not inner.any() or tk.max() < -band + 6.0:
+                continue
+            if zk[inner].mean() - zk[outer].mean() < 3.0:
+                continue                                # no fall-off: a sharp edge
+            A = np.stack([tk, zk, np.ones_like(tk)], axis=1)
+            coef, *_ = np.linalg.lstsq(A, -(tk * tk + zk * zk), rcond=None)
+            tc, zc = -coef[0] / 2, -coef[1] / 2
+            r2 = tc * tc + zc * zc - coef[2]
+            if r2 <= 0:
+                continue
+            r = np.sqrt(r2)
+            rms = np.sqrt(np.mean((np.hypot(tk - tc, zk - zc) - r) ** 2))
+            if rms > 0.5 or zc > zk.max() or tc > 0:
+                continue                                # not a convex flank
+            ak = along[m]
+            found.append(FlankCircle(side, (float(ak.min()), float(ak.max())), float(tc), float(zc),
+                                     float(r), float(tk.max())))
+    return found
+
+
+def curved_side_extents(points: np.ndarray, box: Box, band: float = 15.0, segments: int = 8,
+                        max_reach: float = 12.0, circles: list[FlankCircle] | None = None) -> np.ndarray:
+    """How far each side of an upright ``box`` must move out to reach a rounded
+    object's unseen flank, mm (4,): +length, −length, +width, −width sides: the
+    outermost point of the :func:`flank_circles` (their vertical tangent), within
+    0..``max_reach``. ``circles`` already found may be passed instead of ``points``."""
+    circles = flank_circles(points, box, band, segments) if circles is None else circles
+    reach = np.zeros(4)
+    for c in circles:
+        reach[c.side] = max(reach[c.side], float(np.clip(c.reach, 0.0, max_reach)))
+    return reach
+
+
+def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, belt_xy: np.ndarray,
+                       max_gap: float = 4.0, margin: float = 0.25
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``reach`` (4,) mm of :func:`curved_side_extents`, moved out to where the belt is
+    first seen beside a rounded flank when that is close; the standard uncertainty
+    (4,) mm that the extrapolation leaves on each side's position; and which sides
+    (4,) bool are settled (bounded by the belt, or a circle resting on it).
+
+    A flank that runs down to the belt (a pouch's seam) turns too steep to be lit well
+    before it ends: the circle through what is seen falls short of it. The belt the
+    camera sees beside it bounds the object: where the first belt sample lies within
+    ``max_gap`` mm of the flank's outermost sample, the flank ends there (less
+    ``margin``). Only flanks whose circle runs on below the belt count (the flank meets
+    the belt steeply); a circle resting on it is a lying bottle, whose bulge hides the
+    belt under it and lets the camera see the belt beyond its widest line. Farther
+    than ``max_gap``, the belt is seen past a part the camera cannot see (its far
+    side): the circle stands, but never reaches beyond that belt. ``box`` is the box
+    the circles were fitted against; ``belt_xy`` (k, 2) mm.
+
+    Uncertainty: a side bounded by the belt lies between the outermost sample and the
+    belt, ``gap/√12``; a steep flank's circle is a guess over the whole band it
+    bridges, ``band/√3``; a circle resting on the belt is the shape itself (0 here).
+    """
+    reach = np.asarray(reach, dtype=float).copy()
+    doubt = np.zeros(4)
+    settled = np.zeros(4, bool)
+    for c in circles:
+        settled[c.side] |= c.zc - c.r >= -max(3.0, 0.1 * c.r)
+    if not circles:
+        return reach, doubt, settled
+    local = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2) - box.center[:2], box.axes[:2, :2].T)
+    half = np.array([box.length, box.width]) / 2
+    for side in range(4):
+        mine = [c for c in circles if c.side == side and c.zc - c.r < -max(3.0, 0.1 * c.r)]
+        if not mine:
+            continue
+        axis, odd = divmod(side, 2)
+        t = (-1.0 if odd else 1.0) * local[:, axis] - half[axis]
+        along = local[:, 1 - axis]
+        near, far = [], []
+        for c in mine:
+            beside = (along >= c.along[0]) & (along < c.along[1]) & (t > c.t_last)
+            if beside.any():
+                first = float(t[beside].min())
+                (near if first - c.t_last <= max_gap else far).append(first)
+        last = max(c.t_last for c in mine)
+        if len(near) * 2 > len(mine):     # most of the side's segments agree
+            reach[side] = max(reach[side], float(np.median(near)) - margin)
+            doubt[side] = (float(np.median(near)) - last) / np.sqrt(12.0)
+            settled[side] = True
+            continue
+        if near or far:                   # never beyond the belt seen beside it
+            reach[side] = min(reach[side], float(np.median(near + far)) - margin)
+        doubt[side] = max(0.0, reach[side] - last) / np.sqrt(3.0)
+    return reach, doubt, settled
+
+
+def extend_box(box: Box, reach: np.ndarray) -> Box:
+    """``box`` with its four sides moved out by ``reach`` (+L, −L, +W, −W), mm."""
+    if not np.any(reach):
+        return box
+    shift = np.array([(reach[0] - reach[1]) / 2, (reach[2] - reach[3]) / 2, 0.0])
+    length = box.length + reach[0] + reach[1]
+    width = box.width + reach[2] + reach[3]
+    center = box.center + shift @ box.axes
+    if width > length:
+        axes = np.array([box.axes[1], -box.axes[0], box.axes[2]])
+        return Box(width, length, box.height, center, axes)
+    return Box(length, width, box.height, center, box.axes)
+
+
+def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy: np.ndarray,
+                     band: float = 15.0, segments: int = 8, outer: float = 3.0,
+                     min_slope: float = 0.5, max_reach: float = 12.0, margin: float = 0.25
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """How far each side of an upright ``box`` must move out (4,) mm, and the standard
+    uncertainty that leaves (4,) mm, where the samples end on a falling slope that no
+    flank circle explains: a far flank seen down to the camera's silhouette of it.
+
+    At the silhouette the view ray grazes the surface, so the slope there is the ray's;
+    below it the flank is hidden. Continued as a flank that turns vertical at the
+    belt, ``z² ∝ (t₀ − t)`` (a seam on the belt, the steepest convex end), it reaches
+    ``z_s / (2·|slope|)`` beyond the outermost sample at height ``z_s`` — at most
+    ``max_reach`` and never beyond the belt seen beside it; the truth may lie anywhere
+    in that band (``band/√3``). Per side, ``segments`` along it, the outer ``outer`` mm
+    of the profile (height against distance out of the side) is fitted with a line;
+    a side counts when most segments fall off steeper than ``min_slope``. Walls (the
+    outermost samples one above the other) and flat tops never qualify. ``settled``
+    (4,) bool sides are left as they are (see :func:`belt_bounded_reach`): a circle
+    that runs on below the belt is a guess this one may outreach. ``points`` (n, 3)
+    mm; ``belt_xy`` (k, 2) mm.
+    """
+    reach, doubt = np.zeros(4), np.zeros(4)
+    local = small_matmul(points - box.center.astype(points.dtype), box.axes.T)
+    belt = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2) - box.center[:2], box.axes[:2, :2].T)
+    half = np.array([box.length, box.width]) / 2
+    for side in np.flatnonzero(~np.asarray(settled, bool)):
+        axis, odd = divmod(side, 2)
+        sign = -1.0 if odd else 1.0
+        t = sign * local[:, axis] - half[axis]
+        along = local[:, 1 - axis]
+        near = t > -band
+        if np.count_nonzero(near) < 50:
+            continue
+        t, along, z = t[near].astype(np.float64), along[near], points[near, 2].astype(np.float64)
+        tb = sign * belt[:, axis] - half[axis]
+        edges = np.linspace(-half[1 - axis], half[1 - axis], segments + 1)
+        seg = np.clip(np.searchsorted(edges, along) - 1, 0, segments - 1)
+        found = []
+        for k in range(segments):
+            m = seg == k
+            if np.count_nonzero(m) < 30:
+                continue
+            tk, zk = t[m], z[m]
+            last = tk.max()
+            rim = tk > last - outer
+            edge = tk > last - 0.5
+            if (np.count_nonzero(rim) < 10 or np.ptp(tk[rim]) < 0.5 * outer
+                    or np.ptp(zk[edge]) > 3.0):
+                continue                                   # a wall seen down, not a flank
+            slope, intercept = np.polyfit(tk[rim], zk[rim], 1)
+            z_s = slope * last + intercept
+            if slope >= -min_slope or z_s <= 0:
+                continue                                   # flat, or rising: an edge
+            extent = min(z_s / (2.0 * -slope), max_reach)
+            beside = (tb > last) & (belt[:, 1 - axis] >= edges[k]) & (belt[:, 1 - axis] < edges[k + 1])
+            if beside.any():
+                extent = min(extent, max(0.0, float(tb[beside].min()) - margin - last))
+            found.append((last, extent))
+        if len(found) * 2 > segments:
+            last, extent = np.median(np.array(found), axis=0)
+            reach[side] = max(0.0, float(last + extent))
+            doubt[side] = float(extent) / np.sqrt(3.0)
+    return reach, doubt
