@@ -197,32 +197,37 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
         axis, odd = divmod(side, 2)
         sign = -1.0 if odd else 1.0
         t = sign * local[:, axis] - half[axis]
-        along = local[:, 1 - axis]
         near = t > -band
         if np.count_nonzero(near) < 50:
             continue
-        t, along, z = t[near].astype(np.float64), along[near], points[near, 2].astype(np.float64)
-        tb = sign * belt[:, axis] - half[axis]
         edges = np.linspace(-half[1 - axis], half[1 - axis], segments + 1)
-        seg = np.clip(np.searchsorted(edges, along) - 1, 0, segments - 1)
+        t, z = t[near].astype(np.float64), points[near, 2].astype(np.float64)
+        seg = np.clip(np.searchsorted(edges, local[near, 1 - axis]) - 1, 0, segments - 1)
+        tb = sign * belt[:, axis] - half[axis]
+        out = (tb > -band) & (tb < max_reach + band)      # the belt beside this side only
+        tb, bseg = tb[out], np.clip(np.searchsorted(edges, belt[out, 1 - axis]) - 1, 0, segments - 1)
+        order = np.argsort(seg, kind="stable")
+        bounds = np.searchsorted(seg[order], np.arange(segments + 1))
         found = []
         for k in range(segments):
-            m = seg == k
-            if np.count_nonzero(m) < 30:
+            idx = order[bounds[k]:bounds[k + 1]]
+            if len(idx) < 30:
                 continue
-            tk, zk = t[m], z[m]
+            tk, zk = t[idx], z[idx]
             last = tk.max()
             rim = tk > last - outer
             edge = tk > last - 0.5
             if (np.count_nonzero(rim) < 10 or np.ptp(tk[rim]) < 0.5 * outer
                     or np.ptp(zk[edge]) > 3.0):
                 continue                                   # a wall seen down, not a flank
-            slope, intercept = np.polyfit(tk[rim], zk[rim], 1)
-            z_s = slope * last + intercept
+            tr, zr = tk[rim], zk[rim]
+            dt = tr - tr.mean()
+            slope = float((dt * (zr - zr.mean())).sum() / (dt * dt).sum())
+            z_s = zr.mean() + slope * (last - tr.mean())
             if slope >= -min_slope or z_s <= 0:
                 continue                                   # flat, or rising: an edge
             extent = min(z_s / (2.0 * -slope), max_reach)
-            beside = (tb > last) & (belt[:, 1 - axis] >= edges[k]) & (belt[:, 1 - axis] < edges[k + 1])
+            beside = (bseg == k) & (tb > last)
             if beside.any():
                 extent = min(extent, max(0.0, float(tb[beside].min()) - margin - last))
             found.append((last, extent))

@@ -169,8 +169,8 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             flank_box = box
             reach, doubt, settled = belt_bounded_reach(
                 curved_side_extents(points[:0], box, circles=circles), circles, box, belt_xy)
-            seen_to, seen_doubt = silhouette_reach(points[::max(1, len(points) // 50_000)], box,
-                                                   settled, belt_xy)
+            seen_to, seen_doubt = silhouette_reach(points[::max(1, len(points) // 20_000)], box,
+                                                   settled, belt_xy[::max(1, len(belt_xy) // 20_000)])
             outreach = seen_to > reach   # the silhouette's flank outreaches the circle's
             reach = np.where(outreach, seen_to, reach)
             doubt = np.where(outreach, seen_doubt, doubt)
