@@ -183,7 +183,9 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
     ``max_reach`` and never beyond the belt seen beside it; the truth may lie anywhere
     in that band (``band/√3``). Per side, ``segments`` along it, the outer ``outer`` mm
     of the profile (height against distance out of the side) is fitted with a line;
-    a side counts when most segments fall off steeper than ``min_slope``. Walls (the
+    a side counts when most segments fall off steeper than ``min_slope`` there and
+    already at half that slope over the ``2·outer`` mm further in (a flat top whose
+    edge pixels are mixed falls off in its last pixels only). Walls (the
     outermost samples one above the other) and flat tops never qualify. ``settled``
     (4,) bool sides are left as they are (see :func:`belt_bounded_reach`): a circle
     that runs on below the belt is a guess this one may outreach. ``points`` (n, 3)
@@ -220,12 +222,12 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
             if (np.count_nonzero(rim) < 10 or np.ptp(tk[rim]) < 0.5 * outer
                     or np.ptp(zk[edge]) > 3.0):
                 continue                                   # a wall seen down, not a flank
-            tr, zr = tk[rim], zk[rim]
-            dt = tr - tr.mean()
-            slope = float((dt * (zr - zr.mean())).sum() / (dt * dt).sum())
-            z_s = zr.mean() + slope * (last - tr.mean())
-            if slope >= -min_slope or z_s <= 0:
+            slope, z_s = _line_at(tk[rim], zk[rim], last)
+            inside = (tk > last - 3 * outer) & ~rim
+            if np.count_nonzero(inside) < 10 or slope >= -min_slope or z_s <= 0:
                 continue                                   # flat, or rising: an edge
+            if _line_at(tk[inside], zk[inside], last)[0] >= -0.5 * min_slope:
+                continue       # flat just inside: a sharp edge's mixed pixels, not a flank
             extent = min(z_s / (2.0 * -slope), max_reach)
             beside = (bseg == k) & (tb > last)
             if beside.any():
@@ -236,3 +238,10 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
             reach[side] = max(0.0, float(last + extent))
             doubt[side] = float(extent) / np.sqrt(3.0)
     return reach, doubt
+
+
+def _line_at(t: np.ndarray, z: np.ndarray, at: float) -> tuple[float, float]:
+    """Slope and value at ``at`` of the least-squares line z(t)."""
+    dt = t - t.mean()
+    slope = float((dt * (z - z.mean())).sum() / max(float((dt * dt).sum()), 1e-12))
+    return slope, float(z.mean() + slope * (at - t.mean()))

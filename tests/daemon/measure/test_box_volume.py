@@ -235,7 +235,7 @@ def _side_profile(t, z, length=200.0):
     return np.stack([length / 2 + T.ravel(), A.ravel(), Z.ravel()], axis=1).astype(np.float32)
 
 
-@pytest.mark.parametrize("shape", ["seam", "edge", "wall"])
+@pytest.mark.parametrize("shape", ["seam", "edge", "wall", "mixed"])
 def test_a_far_flank_seen_to_its_silhouette_is_continued_to_the_belt(shape):
     box = Box(200.0, 100.0, 40.0, np.array([0.0, 0.0, 20.0]), np.eye(3))
     top_t = np.linspace(-40, -12, 60)
@@ -245,6 +245,9 @@ def test_a_far_flank_seen_to_its_silhouette_is_continued_to_the_belt(shape):
     elif shape == "edge":    # a flat top ending sharp at t = 0
         t = np.linspace(-40, 0, 100)
         z = np.full_like(t, 40.0)
+    elif shape == "mixed":   # a flat top whose coarse edge pixels mix it with the belt
+        t = np.concatenate([np.linspace(-40, -2, 60), np.linspace(-2, 0, 8)])
+        z = np.concatenate([np.full(60, 40.0), np.linspace(40, 12, 8)])
     else:                    # the wall below that edge, seen face on
         t = np.concatenate([np.linspace(-40, 0, 100), np.zeros(40)])
         z = np.concatenate([np.full(100, 40.0), np.linspace(1, 39, 40)])
