@@ -34,6 +34,7 @@ class AxisDecode:
     valid: np.ndarray
     scheme: str
     finest_period: float
+    saturated: np.ndarray | None = None  # bool (H, W): a phase image of this axis at full scale
 
 
 @dataclass(frozen=True)
@@ -142,13 +143,15 @@ def decode_axis(images: np.ndarray, plan: AxisPlan, flats: dict[str, int],
     scale = 257.0 if images.dtype == np.uint16 else 1.0
     min_mod = np.float32(options.min_modulation * scale)
     valid = np.ones(images.shape[1:], dtype=bool)
+    saturated = np.zeros(images.shape[1:], dtype=bool)
     decoded = {}
     for pset in plan.phase_sets:
         stack = images[list(pset.indices)]
         psi, mod, offset = wrapped_phase(stack, pset.shifts, pset.steps)
         valid &= mod >= min_mod
-        valid &= ~saturated_mask(stack, options.saturation_margin)
+        saturated |= saturated_mask(stack, options.saturation_margin)
         decoded[pset.period] = (psi, mod, offset)
+    valid &= ~saturated
     if "white" in flats and "black" in flats:
         white = images[flats["white"]].astype(np.float32)
         valid &= (white - images[flats["black"]]) >= np.float32(options.min_contrast * scale)
@@ -189,7 +192,7 @@ def decode_axis(images: np.ndarray, plan: AxisPlan, flats: dict[str, int],
         valid &= ~_mixed_pixels(mod_f, _reference_modulation(decoded, images, flats, offset_f),
                                 valid, options.mixed_pixel_ratio)
     s = np.where(valid, s, np.float32(np.nan)).astype(np.float32, copy=False)
-    return AxisDecode(plan.axis, s, mod_f, valid, plan.scheme, float(finest))
+    return AxisDecode(plan.axis, s, mod_f, valid, plan.scheme, float(finest), saturated)
 
 
 def _reference_modulation(decoded: dict, images: np.ndarray, flats: dict[str, int],

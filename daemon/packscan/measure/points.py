@@ -11,8 +11,8 @@ import cv2
 import numpy as np
 
 from ..capture import Camera, Projector
-from ..patterns import Pattern, group_patterns
-from .decode import AxisDecode, decode_camera, saturated_mask
+from ..patterns import Pattern
+from .decode import AxisDecode, decode_camera
 from .geometry import (UndistortLut, camera_rays, normalised_map, reference_plane_model,
                        triangulate_plane, triangulate_reference_plane, triangulate_uv,
                        undistort, undistort_lut)
@@ -271,8 +271,8 @@ def camera_points(images: np.ndarray, patterns: list[Pattern], camera: Camera,
     if belt:
         height_img = np.full(valid.shape, np.nan, dtype=np.float32)
         height_img[yy[keep], xx[keep]] = pts[keep, 2]
-        glare_xy = glare_continuation(usable, _saturated_pixels(region, patterns, options),
-                                      height_img, normalised, camera)
+        saturated = np.logical_or.reduce([d.saturated for d in dec.values()])  # from the decode
+        glare_xy = glare_continuation(usable, saturated, height_img, normalised, camera)
     noise = depth_noise(np.where(depth_img > 0, depth_img, np.nan))
     f = float(np.asarray(camera.K)[0, 0])
     pixel_mm = float(np.median(depth[keep][::7])) / f if keep.any() else 0.0
@@ -280,13 +280,6 @@ def camera_points(images: np.ndarray, patterns: list[Pattern], camera: Camera,
                         pixel_mm, area, decode_ms, edge_area,
                         touched_borders(pixels[keep], (width, height)) if belt else "", belt_xy,
                         glare_xy)
-
-
-def _saturated_pixels(images: np.ndarray, patterns: list[Pattern], options: MeasureOptions) -> np.ndarray:
-    """Pixels (H, W) where a phase image reaches full scale (less ``saturation_margin``)."""
-    phase_sets, _, _ = group_patterns(patterns)
-    indices = sorted(i for pset in phase_sets for i in pset.indices)
-    return saturated_mask(images[indices], options.saturation_margin)
 
 
 def touched_borders(pixels: np.ndarray, size: tuple[int, int], margin: int = 2) -> str:
