@@ -14,8 +14,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .geometry import camera_rays, small_matmul
-from .segment import fill_holes
+from .geometry import camera_rays, column_max, column_min, small_matmul
+from .segment import fill_holes, occupied_cells
 
 MAX_GLARE_SAMPLES = 20_000
 
@@ -71,15 +71,14 @@ def glare_reach(glare_xy: np.ndarray, box, belt_xy: np.ndarray, cell: float = 2.
         return 0.0
     xy = glare_xy.astype(np.float64)
     if len(belt_xy):
-        xy = xy[~np.isin(_cell_keys(xy, cell), _cell_keys(belt_xy.astype(np.float64), cell))]
+        origin = column_min(xy) - cell
+        shape = tuple(int(n) for n in np.floor((column_max(xy) - origin) / cell)[::-1] + 2)
+        belt = occupied_cells(belt_xy.astype(np.float64), origin, cell, shape)
+        ix, iy = (np.floor((xy - origin) / cell).astype(np.int64)).T
+        xy = xy[~belt[iy, ix]]
         if len(xy) == 0:
             return 0.0
     local = small_matmul(xy - box.center[:2], box.axes[:2, :2].T)
     half = np.array([box.length, box.width]) / 2.0
     return float(max(0.0, (np.abs(local) - half).max()))
 
-
-def _cell_keys(xy: np.ndarray, cell: float) -> np.ndarray:
-    """One int64 per ``cell`` mm square of the belt plane, for points (n, 2) mm."""
-    ij = np.floor(xy / cell).astype(np.int64)
-    return ij[:, 0] * (1 << 32) + ij[:, 1]

@@ -17,10 +17,10 @@ from .geometry import undistort_lut
 from .glare import glare_reach
 from .options import MeasureOptions, check_options
 from .points import CameraPoints, camera_points
-from .segment import largest_object
+from .segment import largest_object, occupied_cells
 from .uncertainty import Uncertainty, box_uncertainty
-from .volume import (delaunay_volume, flank_correction, height_field, heightfield_volume,
-                     quadric_normals, thin_points)
+from .volume import (border_quantile, delaunay_volume, flank_correction, height_field,
+                     heightfield_volume, quadric_normals, thin_points)
 
 FORMAT = "packscan-measurement/1"
 
@@ -333,16 +333,12 @@ def _unseen_in_hull(field_, mine: np.ndarray, hull: np.ndarray, border_cells: in
     (m, 1, 2) mm less ``border_cells``, that hold none of its samples ``mine`` (n, 3):
     what the others saw and it did not (its handle's shadow)."""
     ny, nx = field_.footprint.shape
-    seen = np.zeros(ny * nx, bool)
-    ix = ((mine[:, 0] - field_.origin[0]) / field_.cell).astype(np.int64)
-    iy = ((mine[:, 1] - field_.origin[1]) / field_.cell).astype(np.int64)
-    ok = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-    seen[iy[ok] * nx + ix[ok]] = True
+    seen = occupied_cells(mine[:, :2], field_.origin, field_.cell, (ny, nx))
     inside = np.zeros((ny, nx), np.uint8)
     cells = ((hull.reshape(-1, 2) - field_.origin) / field_.cell).round().astype(np.int32)
     cv2.fillConvexPoly(inside, cells, 1)
     inside = cv2.erode(inside, np.ones((3, 3), np.uint8), iterations=border_cells).astype(bool)
-    unseen = inside & field_.footprint & ~seen.reshape(ny, nx)
+    unseen = inside & field_.footprint & ~seen
     return float(np.count_nonzero(unseen)) * field_.cell ** 2
 
 
@@ -380,9 +376,8 @@ def _height_beside_hidden(field_, disc) -> float:
     cx = field_.origin[0] + (np.arange(nx) + 0.5) * field_.cell
     cy = field_.origin[1] + (np.arange(ny) + 0.5) * field_.cell
     inside = np.hypot(cx[None, :] - disc.center[0], cy[:, None] - disc.center[1]) <= disc.radius
-    hidden = (inside & ~field_.footprint).astype(np.uint8)
-    border = cv2.dilate(hidden, np.ones((3, 3), np.uint8)).astype(bool) & field_.footprint
-    return float(np.median(field_.height[border])) if border.any() else _outline_height(field_)
+    level = border_quantile(field_.height, inside & ~field_.footprint, field_.footprint, 50.0)
+    return _outline_height(field_) if level is None else level
 
 
 def _robust_top(field_, noise_mm: float) -> tuple[float, float]:

@@ -47,3 +47,15 @@ def fill_holes(mask: np.ndarray) -> np.ndarray:
     padded = np.pad(mask, 1).astype(np.uint8)
     cv2.floodFill(padded, None, (0, 0), 2)
     return (padded != 2)[1:-1, 1:-1]
+
+
+def occupied_cells(xy: np.ndarray, origin: np.ndarray, cell: float, shape: tuple[int, int]) -> np.ndarray:
+    """Cells (ny, nx) bool of a grid (corner ``origin`` (2,) mm, ``cell`` mm, ``shape``
+    (ny, nx)) that hold any of the points ``xy`` (n, 2) mm; points off the grid ignored."""
+    ny, nx = shape
+    ix = np.floor((xy[:, 0] - origin[0]) / cell).astype(np.int64)
+    iy = np.floor((xy[:, 1] - origin[1]) / cell).astype(np.int64)
+    ok = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+    out = np.zeros(ny * nx, bool)
+    out[iy[ok] * nx + ix[ok]] = True
+    return out.reshape(ny, nx)

@@ -10,7 +10,7 @@ from scipy.ndimage import distance_transform_edt
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from .geometry import column_max, column_mean, column_min
-from .segment import fill_holes, footprint_indices
+from .segment import fill_holes, footprint_indices, occupied_cells
 
 
 @dataclass(frozen=True)
@@ -108,27 +108,25 @@ def height_field(points: np.ndarray, cell: float, max_cells: int = 1_000_000,
     return HeightField(height, footprint, float(cell), origin, coverage)
 
 
+def border_quantile(height: np.ndarray, region: np.ndarray, known: np.ndarray,
+                    quantile: float) -> float | None:
+    """The ``quantile`` (%) of the ``known`` cells' heights (ny, nx) bordering
+    ``region`` (ny, nx) bool, mm; ``None`` when none border it."""
+    ring = cv2.dilate(region.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) & known & ~region
+    return float(np.percentile(height[ring], quantile)) if ring.any() else None
+
+
 def _fill_hidden(height: np.ndarray, hidden: np.ndarray, measured: np.ndarray,
                  quantile: float = 25.0) -> None:
     """Heights of each hidden region (in place): a low quantile of the measured cells
     around it. It lies in the shadow of what stands higher (a handle, a bottle's neck),
     so the surface it continues is the lower one beside it, not the nearest cell."""
     count, labels = cv2.connectedComponents(hidden.astype(np.uint8), connectivity=8)
-    ring = cv2.dilate(labels.astype(np.float32), np.ones((3, 3), np.uint8)).astype(np.int32)
-    border = (ring > 0) & measured
-    if not border.any():
-        return
-    which, values = ring[border], height[border]
-    order = np.argsort(which, kind="stable")
-    which, values = which[order], values[order]
-    starts = np.searchsorted(which, np.arange(1, count))
-    ends = np.searchsorted(which, np.arange(1, count), side="right")
-    level = np.zeros(count, np.float32)
-    for k, (a, b) in enumerate(zip(starts, ends), start=1):   # one per region: a few
-        if b > a:
-            level[k] = np.percentile(values[a:b], quantile)
-    fill = hidden & (level[labels] > 0)
-    height[fill] = level[labels[fill]]
+    for k in range(1, count):   # one per hidden region: a few
+        region = labels == k
+        level = border_quantile(height, region, measured, quantile)
+        if level:
+            height[region] = level
 
 
 def _hidden_in_hull(footprint: np.ndarray, belt_xy: np.ndarray, origin: np.ndarray,
@@ -140,12 +138,8 @@ def _hidden_in_hull(footprint: np.ndarray, belt_xy: np.ndarray, origin: np.ndarr
     hull = cv2.convexHull(np.concatenate(contours))
     inside = np.zeros((ny, nx), np.uint8)
     cv2.fillConvexPoly(inside, hull, 1)
-    bx = np.floor((belt_xy[:, 0] - origin[0]) / cell).astype(np.int64)
-    by = np.floor((belt_xy[:, 1] - origin[1]) / cell).astype(np.int64)
-    ok = (bx >= 0) & (bx < nx) & (by >= 0) & (by < ny)
-    belt = np.zeros(ny * nx, bool)
-    belt[by[ok] * nx + bx[ok]] = True
-    belt = cv2.dilate(belt.reshape(ny, nx).astype(np.uint8), np.ones((3, 3), np.uint8))
+    belt = cv2.dilate(occupied_cells(belt_xy, origin, cell, (ny, nx)).astype(np.uint8),
+                      np.ones((3, 3), np.uint8))
     hidden = (inside.astype(bool) & ~footprint & ~belt.astype(bool)).astype(np.uint8)
     return cv2.morphologyEx(hidden, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
 
