@@ -16,6 +16,13 @@ def _truth(capture):
     return capture.truth["objects"][0]
 
 
+def _measured(name: str, cameras: int = 1, seed: int = 0):
+    """``(measurement, truth object, box JSON)`` of a fixed scene."""
+    capture = capture_of(name, cameras, seed)
+    m = measure_capture(capture)
+    return m, _truth(capture), m.to_json()["box"]
+
+
 def _assert_sides_within(box: dict, truth_box: dict, limit_mm: float) -> None:
     for key in ("length", "width", "height"):
         assert abs(box[key] - truth_box[key]) <= limit_mm, (key, box[key], truth_box[key])
@@ -23,10 +30,7 @@ def _assert_sides_within(box: dict, truth_box: dict, limit_mm: float) -> None:
 
 @pytest.mark.parametrize("name", BOXES)
 def test_box_dimensions_and_volumes(name):
-    capture = capture_of(name)
-    m = measure_capture(capture)
-    truth = _truth(capture)
-    box = m.to_json()["box"]
+    m, truth, box = _measured(name)
     _assert_sides_within(box, truth["box"], 1.0)
     for key in ("length", "width", "height"):   # the expanded uncertainty covers the error
         assert abs(box[key] - truth["box"][key]) <= m.uncertainty.to_json()[key] + 0.1
@@ -51,10 +55,7 @@ def test_upright_cylinder_volume_and_box():
 
 
 def test_handle_is_inside_the_cuboid():
-    capture = capture_of("handle_box")
-    m = measure_capture(capture)
-    truth = _truth(capture)
-    box = m.to_json()["box"]
+    m, truth, box = _measured("handle_box")
     assert abs(box["height"] - truth["box"]["height"]) <= 1.0  # the handle's top, not the lid
     assert m.box.contains(m.points, tolerance=0.5).mean() > 0.999
     assert m.box.contains(m.points, tolerance=1.0).all()
@@ -64,10 +65,7 @@ def test_handle_is_inside_the_cuboid():
 
 
 def test_a_handle_shadow_reaching_the_lid_edge_is_part_of_the_footprint():
-    capture = capture_of("handle_box_across")
-    m = measure_capture(capture)
-    truth = _truth(capture)
-    box = m.to_json()["box"]
+    m, truth, box = _measured("handle_box_across")
     _assert_sides_within(box, truth["box"], 1.0)
     assert m.volume == pytest.approx(truth["volume"], rel=0.01)
 
@@ -75,10 +73,7 @@ def test_a_handle_shadow_reaching_the_lid_edge_is_part_of_the_footprint():
 def test_a_handle_seen_over_the_lid_through_its_arch_sets_the_height():
     """Cells under the arch hold the handle and the lid seen through it: the top view
     is the upper one (a mean of both measured this box 16 mm too low)."""
-    capture = capture_of("handle_box_tall_arch")
-    m = measure_capture(capture)
-    truth = _truth(capture)
-    box = m.to_json()["box"]
+    m, truth, box = _measured("handle_box_tall_arch")
     _assert_sides_within(box, truth["box"], 1.0)
     handle = m.points[m.points[:, 2] > truth["dims"]["height"] + 3]
     assert len(handle) > 500 and m.box.contains(handle, tolerance=0.5).all()
@@ -137,10 +132,7 @@ def test_a_lying_cylinder_box_reaches_its_unlit_flanks():
 def test_a_pouch_seen_by_two_cameras():
     """One top view loses the pouch's steep rim (fringes blur there: too little
     modulation to decode); the second camera sees the flanks the first cannot."""
-    capture = capture_of("pouch", cameras=2)
-    m = measure_capture(capture)
-    truth = _truth(capture)
-    box = m.to_json()["box"]
+    m, truth, box = _measured("pouch", cameras=2)
     _assert_sides_within(box, truth["box"], 1.0)
     assert m.volume == pytest.approx(truth["volume"], rel=0.02)
 
@@ -163,10 +155,7 @@ def test_the_largest_of_two_objects_is_measured():
 def test_an_upright_bottle_box_is_its_whole_round_footprint(cameras):
     """One camera sees the far shoulder hidden behind the neck (the hull of what it
     sees was 6 mm short across and 18 % of the volume); the round outline restores it."""
-    capture = capture_of("bottle", cameras)
-    m = measure_capture(capture)
-    truth = _truth(capture)
-    box = m.to_json()["box"]
+    m, truth, box = _measured("bottle", cameras)
     _assert_sides_within(box, truth["box"], 1.0)
     assert box["volume"] == pytest.approx(truth["box"]["volume"], rel=0.01)
     assert m.volume == pytest.approx(truth["volume"], rel=0.02)
@@ -189,10 +178,7 @@ def test_a_pouch_flank_is_bounded_by_the_belt_and_its_guess_carries_its_doubt():
     beside it bounds the pouch; the far flank, hidden below the silhouette, is a guess
     whose doubt enters the uncertainty (one camera: L -2.1, W -3.1 mm by the circle
     alone, U95 0.5 mm)."""
-    capture = capture_of("pouch")
-    m = measure_capture(capture)
-    truth = _truth(capture)
-    box = m.to_json()["box"]
+    m, truth, box = _measured("pouch")
     _assert_sides_within(box, truth["box"], 3.0)
     assert m.volume == pytest.approx(truth["volume"], rel=0.02)
     # extrapolated sides carry their doubt: the expanded uncertainty covers the error
