@@ -29,6 +29,29 @@ class FlankCircle:
     def reach(self) -> float:
         return self.tc + self.r
 
+    @property
+    def resting(self) -> bool:
+        """Whether the circle touches the belt: its lowest point within
+        ``RESTING_MM``, or ``RESTING_FRACTION`` of the height the samples end at (a
+        circle through a short arc seen far up extrapolates that far down), of it: a
+        lying bottle's profile."""
+        seen_down_to = self.zc + np.sqrt(max(self.r ** 2 - (self.t_last - self.tc) ** 2, 0.0))
+        return abs(self.zc - self.r) <= max(RESTING_MM, RESTING_FRACTION * seen_down_to)
+
+
+RESTING_MM, RESTING_FRACTION = 3.0, 0.1
+
+
+def resting_sides(circles: list[FlankCircle]) -> np.ndarray:
+    """Sides (4,) bool along which most flank circles rest on the belt: a lying
+    bottle or cylinder, whose segments all agree; a pouch's flank has a resting circle
+    here and there by chance, its neighbours running on below the belt or not reaching it."""
+    count, rest = np.zeros(4), np.zeros(4)
+    for c in circles:
+        count[c.side] += 1
+        rest[c.side] += c.resting
+    return rest * 2 > count
+
 
 def flank_circles(points: np.ndarray, box: Box, band: float = 15.0, segments: int = 8) -> list[FlankCircle]:
     """The rounded flanks of an object beside the sides of an upright ``box``.
@@ -103,7 +126,7 @@ def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, 
     """``reach`` (4,) mm of :func:`curved_side_extents`, moved out to where the belt is
     first seen beside a rounded flank when that is close; the standard uncertainty
     (4,) mm that the extrapolation leaves on each side's position; and which sides
-    (4,) bool are settled (bounded by the belt, or a circle resting on it).
+    (4,) bool are settled (bounded by the belt, or circles resting on it).
 
     A flank that runs down to the belt (a pouch's seam) turns too steep to be lit well
     before it ends: the circle through what is seen falls short of it. The belt the
@@ -122,9 +145,7 @@ def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, 
     """
     reach = np.asarray(reach, dtype=float).copy()
     doubt = np.zeros(4)
-    settled = np.zeros(4, bool)
-    for c in circles:
-        settled[c.side] |= c.zc - c.r >= -max(3.0, 0.1 * c.r)
+    settled = resting_sides(circles)
     if not circles:
         return reach, doubt, settled
     local = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2) - box.center[:2], box.axes[:2, :2].T)
@@ -144,7 +165,7 @@ def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, 
                 (near if first - c.t_last <= max_gap else far).append(first)
         last = max(c.t_last for c in mine)
         if len(near) * 2 > len(mine):     # most of the side's segments agree
-            reach[side] = max(reach[side], float(np.median(near)) - margin)
+            reach[side] = float(np.median(near)) - margin   # the belt bounds the circle both ways
             doubt[side] = (float(np.median(near)) - last) / np.sqrt(12.0)
             settled[side] = True
             continue
@@ -171,10 +192,12 @@ def extend_box(box: Box, reach: np.ndarray) -> Box:
 def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy: np.ndarray,
                      band: float = 15.0, segments: int = 8, outer: float = 3.0,
                      min_slope: float = 0.5, max_reach: float = 12.0, margin: float = 0.25
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """How far each side of an upright ``box`` must move out (4,) mm, and the standard
-    uncertainty that leaves (4,) mm, where the samples end on a falling slope that no
-    flank circle explains: a far flank seen down to the camera's silhouette of it.
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """How far each side of an upright ``box`` must move out (4,) mm, the standard
+    uncertainty that leaves (4,) mm, and the volume of the hidden flank beyond the
+    samples (4,) mm³, where the samples end on a falling slope that no flank circle
+    explains: a flank seen down to the camera's silhouette of it (far side) or to the
+    projector's (near side).
 
     At the silhouette the view ray grazes the surface, so the slope there is the ray's;
     below it the flank is hidden. Continued as a flank that turns vertical at the
@@ -187,11 +210,12 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
     already at half that slope over the ``2·outer`` mm further in (a flat top whose
     edge pixels are mixed falls off in its last pixels only). Walls (the
     outermost samples one above the other) and flat tops never qualify. ``settled``
-    (4,) bool sides are left as they are (see :func:`belt_bounded_reach`): a circle
-    that runs on below the belt is a guess this one may outreach. ``points`` (n, 3)
-    mm; ``belt_xy`` (k, 2) mm.
+    (4,) bool sides are left as they are (see :func:`belt_bounded_reach`): any other
+    circle is a guess this one may outreach — one running on below the belt, or one
+    turning vertical high above it (through a pouch's upper flank, whose steepest
+    part is hidden). ``points`` (n, 3) mm; ``belt_xy`` (k, 2) mm.
     """
-    reach, doubt = np.zeros(4), np.zeros(4)
+    reach, doubt, hidden = np.zeros(4), np.zeros(4), np.zeros(4)
     local = small_matmul(points - box.center.astype(points.dtype), box.axes.T)
     belt = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2) - box.center[:2], box.axes[:2, :2].T)
     half = np.array([box.length, box.width]) / 2
@@ -204,7 +228,8 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
             continue
         edges = np.linspace(-half[1 - axis], half[1 - axis], segments + 1)
         t, z = t[near].astype(np.float64), points[near, 2].astype(np.float64)
-        seg = np.clip(np.searchsorted(edges, local[near, 1 - axis]) - 1, 0, segments - 1)
+        along = local[near, 1 - axis]
+        seg = np.clip(np.searchsorted(edges, along) - 1, 0, segments - 1)
         tb = sign * belt[:, axis] - half[axis]
         out = (tb > -band) & (tb < max_reach + band)      # the belt beside this side only
         tb, bseg = tb[out], np.clip(np.searchsorted(edges, belt[out, 1 - axis]) - 1, 0, segments - 1)
@@ -232,12 +257,15 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
             beside = (bseg == k) & (tb > last)
             if beside.any():
                 extent = min(extent, max(0.0, float(tb[beside].min()) - margin - last))
-            found.append((last, extent))
+            # the hidden flank's cross-section, ∫ z_s·√((t₀ − t)/extent) dt = ⅔·z_s·extent
+            found.append((last, extent, 2.0 / 3.0 * z_s * extent * np.ptp(along[idx])))
         if len(found) * 2 > segments:
-            last, extent = np.median(np.array(found), axis=0)
+            found = np.array(found)
+            last, extent = np.median(found[:, :2], axis=0)
             reach[side] = max(0.0, float(last + extent))
             doubt[side] = float(extent) / np.sqrt(3.0)
-    return reach, doubt
+            hidden[side] = float(found[:, 2].sum())
+    return reach, doubt, hidden
 
 
 def _line_at(t: np.ndarray, z: np.ndarray, at: float) -> tuple[float, float]:

@@ -11,7 +11,7 @@ from ..capture import Capture
 from ..errors import PackscanError
 from .box import Box, min_volume_box, outline_disc, pca_box, upright_box
 from .flanks import (belt_bounded_reach, curved_side_extents, extend_box, flank_circles,
-                     silhouette_reach)
+                     resting_sides, silhouette_reach)
 from .decode import decode_camera
 from .geometry import undistort_lut
 from .glare import glare_reach
@@ -96,6 +96,9 @@ def _where(capture: Capture) -> str:
     return str(capture.root / "capture.json") if capture.root is not None else "capture.json"
 
 
+OUTREACH_MM = 1.0
+
+
 def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> Measurement:
     """Measure the object of a calibrated capture (images in memory).
 
@@ -162,19 +165,26 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
                 disc = replace(disc, radius=float(np.sqrt(seen_area / np.pi)), spread=0.0)
             side = 2.0 * disc.radius
             box = Box(side, side, top, np.array([*disc.center, top / 2.0]), box.axes)
-            circles, flank_box = [], box
+            circles, flank_box, hidden_flank, side_reach = [], box, 0.0, None
             extrapolated = (disc.spread, disc.spread)   # the rim refitted: how sure it is (±)
         else:
             circles = flank_circles(points[::max(1, len(points) // 50_000)], box)
             flank_box = box
             reach, doubt, settled = belt_bounded_reach(
                 curved_side_extents(points[:0], box, circles=circles), circles, box, belt_xy)
-            seen_to, seen_doubt = silhouette_reach(points[::max(1, len(points) // 20_000)], box,
-                                                   settled, belt_xy[::max(1, len(belt_xy) // 20_000)])
-            outreach = seen_to > reach   # the silhouette's flank outreaches the circle's
+            thin = max(1, len(points) // 20_000)
+            seen_to, seen_doubt, hidden = silhouette_reach(points[::thin], box, settled,
+                                                           belt_xy[::max(1, len(belt_xy) // 20_000)])
+            # the silhouette's flank outreaches the circle's (by more than a pixel or two:
+            # where both agree, the circle's tangent stands, with its own doubt)
+            outreach = seen_to > reach + OUTREACH_MM
             reach = np.where(outreach, seen_to, reach)
             doubt = np.where(outreach, seen_doubt, doubt)
+            # the hidden flank's volume: the silhouette's where it outreaches, else the circles'
+            hidden_flank = float(hidden[outreach].sum())
+            circles = [c for c in circles if not outreach[c.side]]
             box = extend_box(box, reach)
+            side_reach = reach
             extrapolated = _per_dimension(doubt, flank_box, box)
         reach = glare_reach(np.concatenate([c.glare_xy for c in clouds]), box, belt_xy)
         if reach > options.max_glare_reach:
@@ -185,7 +195,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         pca = pca_box(_closed_by_footprint(points[::max(1, len(points) // 50_000)], field_))
     else:
         growth = top_spread = 0.0
-        circles, flank_box, disc = [], None, None
+        circles, flank_box, disc, hidden_flank, side_reach = [], None, None, 0.0, None
         extrapolated = (0.0, 0.0)
         box = min_volume_box(points)
         pca = pca_box(points)
@@ -199,18 +209,19 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
     if method == "heightfield":
         if field_ is None:
             raise PackscanError(f"{where}: belt: false: a height-field volume needs the belt plane")
+        volume = heightfield_volume(field_)
+        seen_area = field_.area()
         if len(clouds) == 1:
-            seen = field_
-            volume = heightfield_volume(field_) + edge_area * _outline_height(field_)
-            seen_area = field_.area() + edge_area
-        else:  # the cameras' union: outline cells count half (their coverage overlaps)
-            seen = height_field(points, options.heightfield_cell, belt_xy=belt_xy)
-            volume = heightfield_volume(seen)
-            seen_area = seen.area()
+            # the straddle band, less its part beside flanks resting on the belt (the circles')
+            edge_share = 1.0 - _resting_outline(circles, flank_box) if options.flank_volume else 1.0
+            volume += edge_share * edge_area * _outline_height(field_)
+            seen_area += edge_area
+        # several cameras: the outline cells' coverage is the best camera's, whose samples
+        # reach into the others' straddle bands
         if disc is not None:   # the part of the disc no camera saw
-            volume += max(0.0, disc.area - seen_area) * _height_beside_hidden(seen, disc)
+            volume += max(0.0, disc.area - seen_area) * _height_beside_hidden(field_, disc)
         if options.flank_volume:
-            volume += flank_correction(field_, flank_box, circles)
+            volume += flank_correction(field_, flank_box, circles, side_reach=side_reach) + hidden_flank
     else:
         centres = np.stack([c.centre for c in clouds])
         volume, info = _delaunay(points, centres[owner], field_, options)
@@ -358,6 +369,15 @@ def _fused_box(box: Box, outlines: list[np.ndarray], agree_mm: float = 3.0) -> B
     centre_xy = ((lo_f + hi_f) / 2) @ axes2
     return Box(float(size[0]), float(size[1]), box.height,
                np.array([centre_xy[0], centre_xy[1], box.center[2]]), box.axes)
+
+
+def _resting_outline(circles, box) -> float:
+    """Fraction of ``box``'s outline along which flank circles rest on the belt."""
+    if not circles:
+        return 0.0
+    on_belt = resting_sides(circles)
+    span = sum(c.along[1] - c.along[0] for c in circles if on_belt[c.side])
+    return min(1.0, span / (2.0 * (box.length + box.width)))
 
 
 def _outline_height(field_) -> float:

@@ -135,9 +135,10 @@ def pixel_areas(x: np.ndarray, y: np.ndarray, usable: np.ndarray) -> np.ndarray:
     """Belt-plane area (mm²) each pixel's surface patch covers, float32 (h, w).
 
     ``x``, ``y`` float32 (h, w) world coordinates of the pixels' points; ``usable``
-    bool (h, w). The area is |z of (P[c+1] − P[c]) × (P[r+1] − P[r])|, from the
-    right/lower neighbours or, where those are missing, the left/upper ones; pixels with
-    neither take the median. Summed over the samples of a region it estimates the
+    bool (h, w). The area is z of (P[c+1] − P[c]) × (P[r+1] − P[r]), from the
+    right/lower neighbours or, where those are missing, the left/upper ones, signed so
+    that surfaces facing up count positive (walls seen face on count about 0, their
+    noise cancelling); pixels with neither take the median. Summed over the samples of a region it estimates the
     region's projected area without the bias of its outermost samples.
     """
     nan = np.float32(np.nan)
@@ -159,13 +160,18 @@ def pixel_areas(x: np.ndarray, y: np.ndarray, usable: np.ndarray) -> np.ndarray:
 
     xc, yc = step(x, 1), step(y, 1)
     xr, yr = step(x, 0), step(y, 0)
-    area = np.abs(xc * yr - yc * xr)
+    area = xc * yr - yc * xr
     good = usable & np.isfinite(area)
     if good.any():
-        # steps across a depth edge are not a patch: cap at 4x the median
         sample = area[::3, ::3][good[::3, ::3]]
         med = np.float32(np.median(sample if sample.size > 100 else area[good]))
-        area = np.where(good & (area < 4 * med), area, med)
+        # signed, with the orientation of the surfaces that face up: a wall seen face on
+        # covers no belt, and its noise must cancel rather than add up (|noise| summed
+        # over a 169 mm wall made a box's footprint 11 % too large)
+        if med < 0:
+            area, med = -area, -med
+        # steps across a depth edge are not a patch: cap at 4x the median
+        area = np.where(good & (np.abs(area) < 4 * med), area, med)
     return np.where(usable, area, np.float32(0)).astype(np.float32)
 
 

@@ -9,6 +9,7 @@ import numpy as np
 from scipy.ndimage import distance_transform_edt
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
+from .flanks import resting_sides
 from .geometry import column_max, column_mean, column_min
 from .segment import fill_holes, footprint_indices, occupied_cells
 
@@ -265,23 +266,27 @@ def delaunay_volume(points: np.ndarray, normals: np.ndarray, seed: int = 0) -> D
                           int(peripheral.sum()))
 
 
-RESTING_MM, RESTING_FRACTION = 3.0, 0.1  # a flank circle this close to the belt rests on it
-
-
 def flank_correction(field: HeightField, box, circles, max_reach: float = 12.0,
-                     samples: int = 64) -> float:
+                     samples: int = 64, side_reach: np.ndarray | None = None) -> float:
     """Volume a top view misses or overcounts beside rounded flanks, mm³ (signed).
 
     A height field fills every column down to the belt, but under a rounded flank
     whose widest point stands above the belt (a lying bottle) the column is hollow
-    below the flank's lower arc, and beyond the outermost sample the flank is not seen
-    at all. For each :class:`~packscan.measure.flanks.FlankCircle` (side frame: t mm out
-    of the box side, z up) that rests on the belt (its lowest point within
-    ``max(RESTING_MM, RESTING_FRACTION·r)`` of it) the cells beyond the circle's centre
-    lose the part below its lower arc, ``max(0, zc − √(r² − (t − tc)²))``, and the unseen band from the
-    outermost sample to the vertical tangent (at most ``max_reach`` mm out of the
-    side) gains the circle's chord above the belt (down to the belt for a circle that
-    does not rest on it), times the flank's length.
+    below the flank's lower arc, and beyond the footprint the flank is not seen at
+    all. Per :class:`~packscan.measure.flanks.FlankCircle` (side frame: t mm out of the
+    box side, z up):
+
+    - along a side where the circles rest on the belt
+      (:func:`~packscan.measure.flanks.resting_sides`) the circle is taken through its
+      fitted top and tangent to the belt (the top is measured, the lower arc is not),
+      and the cells beyond its centre lose the part below its lower arc,
+      ``max(0, zc − √(r² − (t − tc)²))``;
+    - the band from the footprint's own edge (its cells' area over the flank's length)
+      to the vertical tangent gains the circle's chord above the belt (down to the belt
+      for a circle that does not rest on it), times the flank's length; at most
+      ``max_reach`` mm out of the side, and at most ``side_reach`` (4,) mm where the
+      flanks were found to end (the belt seen beside them).
+
     ``box`` is the upright box the circles were fitted against.
     """
     if not circles:
@@ -295,6 +300,7 @@ def flank_correction(field: HeightField, box, circles, max_reach: float = 12.0,
     local = (xy - box.center[:2]) @ box.axes[:2, :2].T
     half = np.array([box.length, box.width]) / 2
     cell_area = field.cell ** 2
+    on_belt = resting_sides(circles)
     total = 0.0
     for c in circles:
         axis, odd = divmod(c.side, 2)
@@ -302,17 +308,25 @@ def flank_correction(field: HeightField, box, circles, max_reach: float = 12.0,
         t = sign * local[:, axis] - half[axis]
         along = local[:, 1 - axis]
         # hollow below only if the flank rests on the belt (a lying bottle); a circle
-        # high above it is a shoulder over a wall the top view cannot see (an upright
-        # bottle): its columns stay solid
-        resting = c.zc - c.r <= max(RESTING_MM, RESTING_FRACTION * c.r)
-        sel = (along >= c.along[0]) & (along < c.along[1]) & (t >= c.tc) & (t <= c.tc + c.r)
-        if resting and sel.any():
-            low = c.zc - np.sqrt(np.maximum(c.r ** 2 - (t[sel] - c.tc) ** 2, 0.0))
-            total -= float((np.clip(low, 0.0, height[sel]) * weight[sel]).sum() * cell_area)
-        far = min(c.reach, max_reach)
-        if far > c.t_last:
-            ts = np.linspace(c.t_last, far, samples)
-            root = np.sqrt(np.maximum(c.r ** 2 - (ts - c.tc) ** 2, 0.0))
-            chord = np.maximum(c.zc + root, 0.0) - (np.maximum(c.zc - root, 0.0) if resting else 0.0)
-            total += float(np.trapezoid(chord, ts)) * (c.along[1] - c.along[0])
+        # high above it is a shoulder over a wall the top view cannot see, and one
+        # running on below it a pouch's flank meeting the belt: their columns stay solid
+        resting = bool(on_belt[c.side])   # every segment of a resting side (its odd fits too)
+        zc, r = c.zc, c.r
+        if resting:   # on the belt, through the fitted top: the top is measured, the lower arc is not
+            zc = r = (c.zc + c.r) / 2.0
+        span = c.along[1] - c.along[0]
+        sel = (along >= c.along[0]) & (along < c.along[1]) & (t >= c.tc)
+        start = c.t_last
+        if sel.any() and span > 0:
+            # the footprint's own edge (outline cells by their coverage): the band beyond it is the circle's
+            start = c.tc + float(weight[sel].sum()) * cell_area / span
+            if resting:
+                low = zc - np.sqrt(np.maximum(r ** 2 - (t[sel] - c.tc) ** 2, 0.0))
+                total -= float((np.clip(low, 0.0, height[sel]) * weight[sel]).sum() * cell_area)
+        far = min(c.tc + r, max_reach, np.inf if side_reach is None else float(side_reach[c.side]))
+        if far > start:
+            ts = np.linspace(start, far, samples)
+            root = np.sqrt(np.maximum(r ** 2 - (ts - c.tc) ** 2, 0.0))
+            chord = np.maximum(zc + root, 0.0) - (np.maximum(zc - root, 0.0) if resting else 0.0)
+            total += float(np.trapezoid(chord, ts)) * span
     return total

@@ -32,6 +32,21 @@ SCENES = {
     "handle_box_tall_arch": lambda: Scene("handle_box_tall_arch", (Placement(
         product("handle_box", length=188.8, width=162.6, height=142.0, handle_span=83.5,
                 handle_diameter=5.6), -160.3, -52.3, 80.7, 7),)),
+    # a lying cylinder whose samples stop 3 mm short of its widest line on both sides:
+    # the hollow below it must be taken out along every segment (+3.0 % else)
+    "lying_cylinder_long": lambda: Scene("lying_cylinder_long", (Placement(
+        product("lying_cylinder", diameter=80.77, length=258.02), -150.53, 50.54, 43.23,
+        750619890),)),
+    # a tall pouch: circles through its upper flanks turn vertical high above the belt,
+    # short of the seams (box 5 and 8 mm short, volume -11 % else)
+    "pouch_tall": lambda: Scene("pouch_tall", (Placement(
+        product("pouch", length=163.11, width=85.33, height=63.19), -16.13, 16.20, -32.01,
+        882519748),)),
+    # a tall box near the view's end: the second camera sees a 169 mm wall face on,
+    # whose pixels cover no belt (the fused box came out 1.1 mm long)
+    "box_tall_wall": lambda: Scene("box_tall_wall", (Placement(
+        product("box", length=169.99, width=113.80, height=168.57), -177.50, 42.17, 75.67,
+        1302086933),)),
 }
 
 

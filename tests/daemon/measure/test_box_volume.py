@@ -215,6 +215,17 @@ def test_a_steep_flank_ends_where_the_belt_is_first_seen_beside_it(zc, r, belt_a
     assert np.all(reach[1:] == 0.0)
 
 
+def test_a_flank_circle_overshooting_the_belt_seen_just_beside_it_stops_there():
+    # a flat pouch: the circle through its flank's last 15 mm turns vertical 4 mm out,
+    # but the camera sees the belt 1 mm past the samples (a random pouch came out 7.8 mm long)
+    box = Box(200.0, 100.0, 16.0, np.array([0.0, 0.0, 8.0]), np.eye(3))
+    circle = FlankCircle(0, (-50.0, 50.0), tc=-17.0, zc=-9.0, r=21.0, t_last=0.0)
+    belt = np.stack([np.full(50, 101.0), np.linspace(-45, 45, 50)], axis=1).astype(np.float32)
+    reach, doubt, settled = belt_bounded_reach(np.array([4.0, 0.0, 0.0, 0.0]), [circle], box, belt)
+    assert reach[0] == pytest.approx(1.0 - 0.25) and settled[0]
+    assert doubt[0] == pytest.approx(1.0 / np.sqrt(12.0))
+
+
 def test_a_steep_flank_never_reaches_beyond_the_belt_seen_beside_it():
     box = Box(200.0, 100.0, 20.0, np.array([0.0, 0.0, 10.0]), np.eye(3))
     circle = FlankCircle(0, (-50.0, 50.0), tc=-40.0, zc=5.0, r=52.0, t_last=-3.0)
@@ -252,11 +263,13 @@ def test_a_far_flank_seen_to_its_silhouette_is_continued_to_the_belt(shape):
         t = np.concatenate([np.linspace(-40, 0, 100), np.zeros(40)])
         z = np.concatenate([np.full(100, 40.0), np.linspace(1, 39, 40)])
     points = _side_profile(t, z)
-    reach, doubt = silhouette_reach(points, box, np.array([False, True, True, True]),
-                                    np.zeros((0, 2), np.float32))
+    reach, doubt, hidden = silhouette_reach(points, box, np.array([False, True, True, True]),
+                                            np.zeros((0, 2), np.float32))
     if shape == "seam":
         assert reach[0] == pytest.approx(0.0, abs=1.0)      # 8 mm beyond the last sample
         assert doubt[0] == pytest.approx(8.0 / np.sqrt(3.0), rel=0.15)
+        # the hidden flank: ∫ √(50·(0 − t)) dt from −8 to 0 = ⅔·20·8 mm² over the 90 mm side
+        assert hidden[0] == pytest.approx(2.0 / 3.0 * 20.0 * 8.0 * 90.0, rel=0.15)
     else:
-        assert reach[0] == 0.0 and doubt[0] == 0.0
-    assert np.all(reach[1:] == 0.0)
+        assert reach[0] == 0.0 and doubt[0] == 0.0 and hidden[0] == 0.0
+    assert np.all(reach[1:] == 0.0) and np.all(hidden[1:] == 0.0)

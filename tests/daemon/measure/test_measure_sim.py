@@ -184,3 +184,27 @@ def test_a_pouch_flank_is_bounded_by_the_belt_and_its_guess_carries_its_doubt():
     # extrapolated sides carry their doubt: the expanded uncertainty covers the error
     for key in ("length", "width"):
         assert abs(box[key] - truth["box"][key]) <= m.uncertainty.to_json()[key]
+
+
+def test_a_lying_cylinder_seen_short_of_its_widest_line_loses_its_hollow_all_along():
+    """Some segments' circles, fitted to samples ending 3 mm short of the widest line,
+    miss the belt: the side rests on it all the same, and so does their hollow."""
+    m, truth, box = _measured("lying_cylinder_long")
+    _assert_sides_within(box, truth["box"], 1.0)
+    assert m.volume == pytest.approx(truth["volume"], rel=0.02)
+
+
+def test_a_wall_seen_face_on_by_a_second_camera_covers_no_belt():
+    m, truth, box = _measured("box_tall_wall", cameras=2)
+    _assert_sides_within(box, truth["box"], 1.0)
+    assert m.volume == pytest.approx(truth["volume"], rel=0.01)
+
+
+def test_a_tall_pouch_whose_flank_circles_turn_vertical_high_up_carries_its_doubt():
+    """Circles through a tall pouch's upper flanks turn vertical 40-50 mm above the
+    belt, short of its seams (the box was 5.5 and 7.7 mm short with a 0.5 mm U95): the
+    silhouette's continuation may outreach them, and either guess carries its doubt."""
+    m, truth, box = _measured("pouch_tall")
+    unc = m.uncertainty.to_json()
+    for key in ("length", "width"):
+        assert abs(box[key] - truth["box"][key]) <= unc[key]
