@@ -42,15 +42,32 @@ class FlankCircle:
 RESTING_MM, RESTING_FRACTION = 3.0, 0.1
 
 
-def resting_sides(circles: list[FlankCircle]) -> np.ndarray:
-    """Sides (4,) bool along which most flank circles rest on the belt: a lying
-    bottle or cylinder, whose segments all agree; a pouch's flank has a resting circle
-    here and there by chance, its neighbours running on below the belt or not reaching it."""
+def resting_sides(circles: list[FlankCircle], box: Box, agree: float = 0.15) -> np.ndarray:
+    """Sides (4,) bool of an upright ``box`` whose flanks are one lying cylinder's.
+
+    Most circles of the side rest on the belt (a pouch's flank has a resting circle
+    here and there by chance), and so do the opposite side's, and the two sides'
+    median circles are one: radii and centres within ``agree`` of the radius (a pouch's
+    two ends may each look like a resting circle, but not like the same one).
+    """
     count, rest = np.zeros(4), np.zeros(4)
+    radius, centre = [[] for _ in range(4)], [[] for _ in range(4)]
     for c in circles:
         count[c.side] += 1
         rest[c.side] += c.resting
-    return rest * 2 > count
+        radius[c.side].append(c.r)
+        centre[c.side].append(c.tc)
+    mostly = rest * 2 > count
+    across = np.array([box.length, box.length, box.width, box.width])
+    one = np.zeros(4, bool)
+    for side in range(0, 4, 2):
+        if mostly[side] and mostly[side + 1]:
+            ra, rb = np.median(radius[side]), np.median(radius[side + 1])
+            # the centres, −tc in from either side, meet where the box is that wide
+            gap = abs(float(np.median(centre[side]) + np.median(centre[side + 1])) + across[side])
+            one[side] = one[side + 1] = (abs(ra - rb) <= agree * max(ra, rb)
+                                         and gap <= agree * max(ra, rb))
+    return one
 
 
 def flank_circles(points: np.ndarray, box: Box, band: float = 15.0, segments: int = 8) -> list[FlankCircle]:
@@ -145,7 +162,7 @@ def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, 
     """
     reach = np.asarray(reach, dtype=float).copy()
     doubt = np.zeros(4)
-    settled = resting_sides(circles)
+    settled = resting_sides(circles, box)
     if not circles:
         return reach, doubt, settled
     local = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2) - box.center[:2], box.axes[:2, :2].T)
@@ -244,16 +261,22 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
             last = tk.max()
             rim = tk > last - outer
             edge = tk > last - 0.5
-            if (np.count_nonzero(rim) < 10 or np.ptp(tk[rim]) < 0.5 * outer
-                    or np.ptp(zk[edge]) > 3.0):
-                continue                                   # a wall seen down, not a flank
+            if np.count_nonzero(rim) < 10 or np.ptp(tk[rim]) < 0.5 * outer:
+                continue
             slope, z_s = _line_at(tk[rim], zk[rim], last)
+            # the outermost 0.5 mm one above the other: a wall seen down, not a flank (a
+            # steep flank's own fall over that width allowed, up to 3 mm)
+            if np.ptp(zk[edge]) > 3.0 + min(0.5 * abs(slope), 3.0):
+                continue
             inside = (tk > last - 3 * outer) & ~rim
             if np.count_nonzero(inside) < 10 or slope >= -min_slope or z_s <= 0:
                 continue                                   # flat, or rising: an edge
             if _line_at(tk[inside], zk[inside], last)[0] >= -0.5 * min_slope:
                 continue       # flat just inside: a sharp edge's mixed pixels, not a flank
-            extent = min(z_s / (2.0 * -slope), max_reach)
+            # z² is linear in t along such a flank: fitted so, its root (the seam) is not
+            # biased by the flank steepening across the rim, as the slope of z is
+            slope2, z2_s = _line_at(tk[rim], zk[rim] ** 2, last)
+            extent = min(z2_s / -slope2, max_reach) if slope2 < 0 and z2_s > 0 else 0.0
             beside = (bseg == k) & (tb > last)
             if beside.any():
                 extent = min(extent, max(0.0, float(tb[beside].min()) - margin - last))

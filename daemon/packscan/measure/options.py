@@ -52,6 +52,10 @@ class MeasureOptions:
     # --- object
     belt_threshold: float = 3.0
     """Points at least this far above the belt (z, mm) belong to objects."""
+    belt_seen: float = 1.0
+    """Points within this of the belt (|z|, mm) are belt seen, which bounds an object
+    beside it; those between it and ``belt_threshold`` are neither (a pouch's seam
+    rises that high in its last 0.6 mm, which the belt must not claim)."""
     footprint_cell: float = 2.0
     """Cell of the footprint grid used to find the largest connected object, mm."""
     outlier_jump: float = 3.0
@@ -104,6 +108,6 @@ def check_options(options: MeasureOptions) -> None:
         value = getattr(options, key)
         if value not in allowed:
             raise PackscanError(f"measure options: {key}: {value!r} is not one of {', '.join(allowed)}")
-    for key in ("footprint_cell", "heightfield_cell", "outlier_jump", "belt_threshold"):
+    for key in ("footprint_cell", "heightfield_cell", "outlier_jump", "belt_threshold", "belt_seen"):
         if not getattr(options, key) > 0:
             raise PackscanError(f"measure options: {key}: must be > 0, got {getattr(options, key)!r}")

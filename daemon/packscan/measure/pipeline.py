@@ -375,7 +375,7 @@ def _resting_outline(circles, box) -> float:
     """Fraction of ``box``'s outline along which flank circles rest on the belt."""
     if not circles:
         return 0.0
-    on_belt = resting_sides(circles)
+    on_belt = resting_sides(circles, box)
     span = sum(c.along[1] - c.along[0] for c in circles if on_belt[c.side])
     return min(1.0, span / (2.0 * (box.length + box.width)))
 

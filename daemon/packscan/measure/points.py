@@ -266,7 +266,7 @@ def camera_points(images: np.ndarray, patterns: list[Pattern], camera: Camera,
     edge_area = 0.0
     belt_xy = np.zeros((0, 2), np.float32)
     if belt:
-        on = consistent & (np.abs(pts[:, 2]) <= options.belt_threshold)
+        on = consistent & (np.abs(pts[:, 2]) <= min(options.belt_seen, options.belt_threshold))
         belt_xy = pts[on, :2].astype(np.float32)
     if belt and keep.any():
         on_belt = np.zeros(valid.shape, dtype=bool)

@@ -300,7 +300,7 @@ def flank_correction(field: HeightField, box, circles, max_reach: float = 12.0,
     local = (xy - box.center[:2]) @ box.axes[:2, :2].T
     half = np.array([box.length, box.width]) / 2
     cell_area = field.cell ** 2
-    on_belt = resting_sides(circles)
+    on_belt = resting_sides(circles, box)
     total = 0.0
     for c in circles:
         axis, odd = divmod(c.side, 2)
