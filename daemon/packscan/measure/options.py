@@ -40,7 +40,7 @@ class MeasureOptions:
     ``reference_plane`` (the seed's eq. (3), needs a belt)."""
     projector_iterations: int = 2
     """Fixed-point iterations that honour the projector's lens distortion."""
-    roi_step: int = 4
+    roi_step: int = 8
     """Sub-sampling of the preview decode that finds the object's image region
     (1 disables the preview and decodes every pixel)."""
     roi_margin_px: int = 12

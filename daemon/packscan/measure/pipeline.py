@@ -168,11 +168,11 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             circles, flank_box, hidden_flank, side_reach = [], box, 0.0, None
             extrapolated = (disc.spread, disc.spread)   # the rim refitted: how sure it is (±)
         else:
-            circles = flank_circles(points[::max(1, len(points) // 50_000)], box)
+            thin = max(1, len(points) // 20_000)   # enough samples per side segment
+            circles = flank_circles(points[::thin], box)
             flank_box = box
             reach, doubt, settled = belt_bounded_reach(
                 curved_side_extents(points[:0], box, circles=circles), circles, box, belt_xy)
-            thin = max(1, len(points) // 20_000)
             seen_to, seen_doubt, hidden = silhouette_reach(points[::thin], box, settled,
                                                            belt_xy[::max(1, len(belt_xy) // 20_000)])
             # the silhouette's flank outreaches the circle's (by more than a pixel or two:
@@ -191,8 +191,8 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             raise PackscanError(f"{where}: cameras: the object runs into saturated pixels that may "
                                 f"hide {reach:.1f} mm more of it (at most {options.max_glare_reach:g} "
                                 f"mm): lower the exposure or the projector's brightness")
-        # the seed's box is reported beside the minimal one: ~50k points suffice
-        pca = pca_box(_closed_by_footprint(points[::max(1, len(points) // 50_000)], field_))
+        # the seed's box is reported beside the minimal one: ~20k points suffice
+        pca = pca_box(_closed_by_footprint(points[::max(1, len(points) // 20_000)], field_))
     else:
         growth = top_spread = 0.0
         circles, flank_box, disc, hidden_flank, side_reach = [], None, None, 0.0, None

@@ -102,15 +102,17 @@ def consistent_neighbours(depth: np.ndarray, jump_mm: float) -> np.ndarray:
     handle keep the neighbours along and across it, so it is not eroded.
     """
     h, w = depth.shape
-    pad = np.full((h + 2, w + 2), np.nan, dtype=np.float32)
-    pad[1:-1, 1:-1] = depth
     count = np.zeros((h, w), dtype=np.uint8)
     jump = np.float32(jump_mm)
-    for dy in (0, 1, 2):
-        for dx in (0, 1, 2):
-            if dy == 1 and dx == 1:
-                continue
-            count += np.abs(pad[dy:dy + h, dx:dx + w] - depth) <= jump
+    # each neighbour pair once (right, down, down-right, down-left), counted at both
+    # ends; NaN compares false
+    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        lo, hi = max(0, -dx), w - max(0, dx)          # columns of the first end
+        if h - dy <= 0 or hi <= lo:
+            continue
+        ok = (cv2.absdiff(depth[:h - dy, lo:hi], depth[dy:, lo + dx:hi + dx]) <= jump).view(np.uint8)
+        count[:h - dy, lo:hi] += ok
+        count[dy:, lo + dx:hi + dx] += ok
     return count
 
 
