@@ -177,7 +177,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
                                                            belt_xy[::max(1, len(belt_xy) // 20_000)])
             # the silhouette's flank outreaches the circle's (by more than a pixel or two:
             # where both agree, the circle's tangent stands, with its own doubt)
-            outreach = seen_to > reach + OUTREACH_MM
+            outreach = seen_to > reach + np.where(reach > 0, OUTREACH_MM, 0.0)
             reach = np.where(outreach, seen_to, reach)
             doubt = np.where(outreach, seen_doubt, doubt)
             # the hidden flank's volume: the silhouette's where it outreaches, else the circles'

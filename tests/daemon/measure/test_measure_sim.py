@@ -208,3 +208,5 @@ def test_a_tall_pouch_whose_flank_circles_turn_vertical_high_up_carries_its_doub
     unc = m.uncertainty.to_json()
     for key in ("length", "width"):
         assert abs(box[key] - truth["box"][key]) <= unc[key]
+    # the hidden flanks' volume, continued as z² ∝ (seam − t), is counted (-11 % else)
+    assert m.volume == pytest.approx(truth["volume"], rel=0.02)
