@@ -28,9 +28,11 @@ def box_uncertainty(length: float, width: float, height: float, *, noise_mm: flo
     """Expanded uncertainty of a cuboid measured from sampled surface points.
 
     Standard uncertainties combined in quadrature, then multiplied by ``coverage``:
-    - each side of the footprint: the sampling pitch ``pixel_mm`` (a uniform
-      distribution over one pixel, ``p/√12``), the point noise ``noise_mm`` and the
-      calibration offset ``calibration_mm``; a length has two sides;
+    - each side of the footprint: the sampling pitch ``pixel_mm`` and where the
+      outline falls in the band of mixed pixels between the object's samples and the
+      belt's (each a uniform distribution over one pixel, ``p/√12``), the point noise
+      ``noise_mm`` and the calibration offset ``calibration_mm``; a length has two
+      sides (with the pitch alone, U95 covered 15 of 18 random boxes' sides);
     - the height: the noise of the top's estimate (``noise_mm`` over √(points/100),
       i.e. a local average of ~100 points, never below ``noise_mm``/10), the belt
       plane (same), ``top_spread`` (how far the top stands above the surface just
@@ -41,7 +43,7 @@ def box_uncertainty(length: float, width: float, height: float, *, noise_mm: flo
       cameras do not see to its end, a rim hidden behind a bottle's neck).
     The volume combines the relative uncertainties of the three dimensions.
     """
-    side = np.sqrt((pixel_mm / np.sqrt(12.0)) ** 2 + noise_mm ** 2 + calibration_mm ** 2)
+    side = np.sqrt(2.0 * (pixel_mm / np.sqrt(12.0)) ** 2 + noise_mm ** 2 + calibration_mm ** 2)
     top = max(noise_mm / np.sqrt(max(top_points, 1) / 100.0), noise_mm / 10.0) if top_points else noise_mm
     u = {}
     for name, size, base in (("length", length, np.hypot(np.sqrt(2.0) * side, extrapolated[0])),
