@@ -6,12 +6,11 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.ndimage import distance_transform_edt
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from .flanks import resting_sides
 from .geometry import column_max, column_mean, column_min
-from .segment import fill_holes, footprint_indices, occupied_cells
+from .segment import fill_holes, footprint_indices, nearest_set_cell, occupied_cells
 
 
 @dataclass(frozen=True)
@@ -93,7 +92,7 @@ def height_field(points: np.ndarray, cell: float, max_cells: int = 1_000_000,
     height[measured] = total[measured] / count[measured]
     missing = footprint & ~measured
     if missing.any():
-        _, (ry, rx) = distance_transform_edt(~measured, return_indices=True)
+        ry, rx = nearest_set_cell(measured)
         height[missing] = height[ry[missing], rx[missing]]
     if hidden is not None and hidden.any():
         _fill_hidden(height, hidden, measured)

@@ -1,10 +1,11 @@
-"""Per-pixel helpers of the point stage."""
+"""Per-pixel and per-cell helpers of the point and volume stages."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from packscan.measure.points import consistent_neighbours
+from packscan.measure.segment import nearest_set_cell
 
 
 def _plain_count(depth: np.ndarray, jump: float) -> np.ndarray:
@@ -32,3 +33,16 @@ def test_an_isolated_pixel_has_no_consistent_neighbour():
     depth[2, 2] = 540.0
     count = consistent_neighbours(depth, 3.0)
     assert count[2, 2] == 0 and count[0, 0] == 3 and count[1, 1] == 7
+
+
+def test_nearest_set_cell_is_as_near_as_the_exact_transform():
+    from scipy.ndimage import distance_transform_edt
+
+    rng = np.random.default_rng(5)
+    mask = rng.random((60, 80)) < 0.6
+    mask[20:45, 10:40] = False                  # a hole several cells across
+    ry, rx = nearest_set_cell(mask)
+    assert mask[ry, rx].all()
+    rows, cols = np.indices(mask.shape)
+    exact = distance_transform_edt(~mask)
+    assert np.allclose(np.hypot(ry - rows, rx - cols), exact, atol=1e-9)
