@@ -38,8 +38,30 @@ class FlankCircle:
         seen_down_to = self.zc + np.sqrt(max(self.r ** 2 - (self.t_last - self.tc) ** 2, 0.0))
         return abs(self.zc - self.r) <= max(RESTING_MM, RESTING_FRACTION * seen_down_to)
 
+    @property
+    def runs_below(self) -> bool:
+        """Whether the circle runs on below the belt (by more than ``RESTING_MM`` or
+        ``RESTING_FRACTION`` of its radius): a flank that meets the belt steeply."""
+        return self.zc - self.r < -max(RESTING_MM, RESTING_FRACTION * self.r)
+
 
 RESTING_MM, RESTING_FRACTION = 3.0, 0.1
+
+
+def side_frame(local: np.ndarray, box: Box, side: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, along)`` (n,) mm of points ``local`` (n, ≥2) in ``box``'s frame, for one
+    ``side`` (0 +length, 1 −length, 2 +width, 3 −width): ``t`` out of that side (≤ 0
+    inside, 0 on it), ``along`` it."""
+    axis, odd = divmod(side, 2)
+    half = np.float64((box.length, box.width)[axis] / 2.0)   # in float64, as the box is
+    return (-1.0 if odd else 1.0) * local[:, axis] - half, local[:, 1 - axis]
+
+
+def _segment_of(along: np.ndarray, box: Box, side: int, segments: int) -> np.ndarray:
+    """Index (n,) of the ``segments`` equal parts of ``side`` that ``along`` falls in."""
+    half = (box.width, box.length)[side // 2] / 2.0
+    edges = np.linspace(-half, half, segments + 1)
+    return np.clip(np.searchsorted(edges, along) - 1, 0, segments - 1)
 
 
 def resting_sides(circles: list[FlankCircle], box: Box, agree: float = 0.15) -> np.ndarray:
@@ -87,16 +109,12 @@ def flank_circles(points: np.ndarray, box: Box, band: float = 15.0, segments: in
     points, local = points[near], local[near]
     found = []
     for side in range(4):
-        axis, sign = divmod(side, 2)
-        sign = 1.0 if sign == 0 else -1.0
-        t = sign * local[:, axis] - half[axis]          # ≤ 0 inside, 0 at the side
-        along = local[:, 1 - axis]
+        t, along = side_frame(local, box, side)
         sel = t > -band
         if np.count_nonzero(sel) < 50:
             continue
         t, along, z = t[sel], along[sel], points[sel, 2]
-        edges = np.linspace(-half[1 - axis], half[1 - axis], segments + 1)
-        seg = np.clip(np.searchsorted(edges, along) - 1, 0, segments - 1)
+        seg = _segment_of(along, box, side, segments)
         for k in range(segments):
             m = seg == k
             if np.count_nonzero(m) < 30:
@@ -124,13 +142,10 @@ def flank_circles(points: np.ndarray, box: Box, band: float = 15.0, segments: in
     return found
 
 
-def curved_side_extents(points: np.ndarray, box: Box, band: float = 15.0, segments: int = 8,
-                        max_reach: float = 12.0, circles: list[FlankCircle] | None = None) -> np.ndarray:
-    """How far each side of an upright ``box`` must move out to reach a rounded
-    object's unseen flank, mm (4,): +length, −length, +width, −width sides: the
-    outermost point of the :func:`flank_circles` (their vertical tangent), within
-    0..``max_reach``. ``circles`` already found may be passed instead of ``points``."""
-    circles = flank_circles(points, box, band, segments) if circles is None else circles
+def curved_side_extents(circles: list[FlankCircle], max_reach: float = 12.0) -> np.ndarray:
+    """How far each side of an upright box must move out to reach a rounded object's
+    unseen flank, mm (4,): +length, −length, +width, −width sides: the outermost point
+    of its :func:`flank_circles` (their vertical tangent), within 0..``max_reach``."""
     reach = np.zeros(4)
     for c in circles:
         reach[c.side] = max(reach[c.side], float(np.clip(c.reach, 0.0, max_reach)))
@@ -166,14 +181,11 @@ def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, 
     if not circles:
         return reach, doubt, settled
     local = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2) - box.center[:2], box.axes[:2, :2].T)
-    half = np.array([box.length, box.width]) / 2
     for side in range(4):
-        mine = [c for c in circles if c.side == side and c.zc - c.r < -max(3.0, 0.1 * c.r)]
+        mine = [c for c in circles if c.side == side and c.runs_below]
         if not mine:
             continue
-        axis, odd = divmod(side, 2)
-        t = (-1.0 if odd else 1.0) * local[:, axis] - half[axis]
-        along = local[:, 1 - axis]
+        t, along = side_frame(local, box, side)
         near, far = [], []
         for c in mine:
             beside = (along >= c.along[0]) & (along < c.along[1]) & (t > c.t_last)
@@ -235,21 +247,16 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
     reach, doubt, hidden = np.zeros(4), np.zeros(4), np.zeros(4)
     local = small_matmul(points - box.center.astype(points.dtype), box.axes.T)
     belt = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2) - box.center[:2], box.axes[:2, :2].T)
-    half = np.array([box.length, box.width]) / 2
     for side in np.flatnonzero(~np.asarray(settled, bool)):
-        axis, odd = divmod(side, 2)
-        sign = -1.0 if odd else 1.0
-        t = sign * local[:, axis] - half[axis]
+        t, along = side_frame(local, box, side)
         near = t > -band
         if np.count_nonzero(near) < 50:
             continue
-        edges = np.linspace(-half[1 - axis], half[1 - axis], segments + 1)
-        t, z = t[near].astype(np.float64), points[near, 2].astype(np.float64)
-        along = local[near, 1 - axis]
-        seg = np.clip(np.searchsorted(edges, along) - 1, 0, segments - 1)
-        tb = sign * belt[:, axis] - half[axis]
+        t, z, along = t[near].astype(np.float64), points[near, 2].astype(np.float64), along[near]
+        seg = _segment_of(along, box, side, segments)
+        tb, along_b = side_frame(belt, box, side)
         out = (tb > -band) & (tb < max_reach + band)      # the belt beside this side only
-        tb, bseg = tb[out], np.clip(np.searchsorted(edges, belt[out, 1 - axis]) - 1, 0, segments - 1)
+        tb, bseg = tb[out], _segment_of(along_b[out], box, side, segments)
         order = np.argsort(seg, kind="stable")
         bounds = np.searchsorted(seg[order], np.arange(segments + 1))
         found = []

@@ -172,7 +172,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             circles = flank_circles(points[::thin], box)
             flank_box = box
             reach, doubt, settled = belt_bounded_reach(
-                curved_side_extents(points[:0], box, circles=circles), circles, box, belt_xy)
+                curved_side_extents(circles), circles, box, belt_xy)
             seen_to, seen_doubt, hidden = silhouette_reach(points[::thin], box, settled,
                                                            belt_xy[::max(1, len(belt_xy) // 20_000)])
             # the silhouette's flank outreaches the circle's (by more than a pixel or two:

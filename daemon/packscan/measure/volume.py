@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
-from .flanks import resting_sides
+from .flanks import resting_sides, side_frame
 from .geometry import column_max, column_mean, column_min
 from .segment import fill_holes, footprint_indices, nearest_set_cell, occupied_cells
 
@@ -297,15 +297,11 @@ def flank_correction(field: HeightField, box, circles, max_reach: float = 12.0,
     height = field.height[ys, xs]
     xy = np.stack([field.origin[0] + (xs + 0.5) * field.cell, field.origin[1] + (ys + 0.5) * field.cell], axis=1)
     local = (xy - box.center[:2]) @ box.axes[:2, :2].T
-    half = np.array([box.length, box.width]) / 2
     cell_area = field.cell ** 2
     on_belt = resting_sides(circles, box)
     total = 0.0
     for c in circles:
-        axis, odd = divmod(c.side, 2)
-        sign = -1.0 if odd else 1.0
-        t = sign * local[:, axis] - half[axis]
-        along = local[:, 1 - axis]
+        t, along = side_frame(local, box, c.side)
         # hollow below only if the flank rests on the belt (a lying bottle); a circle
         # high above it is a shoulder over a wall the top view cannot see, and one
         # running on below it a pouch's flank meeting the belt: their columns stay solid
