@@ -153,7 +153,7 @@ def curved_side_extents(circles: list[FlankCircle], max_reach: float = 12.0) -> 
 
 
 def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, belt_xy: np.ndarray,
-                       max_gap: float = 4.0, margin: float = 0.25
+                       resting: np.ndarray, max_gap: float = 4.0, margin: float = 0.25
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``reach`` (4,) mm of :func:`curved_side_extents`, moved out to where the belt is
     first seen beside a rounded flank when that is close; the standard uncertainty
@@ -169,7 +169,8 @@ def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, 
     belt under it and lets the camera see the belt beyond its widest line. Farther
     than ``max_gap``, the belt is seen past a part the camera cannot see (its far
     side): the circle stands, but never reaches beyond that belt. ``box`` is the box
-    the circles were fitted against; ``belt_xy`` (k, 2) mm.
+    the circles were fitted against; ``belt_xy`` (k, 2) mm; ``resting`` (4,) bool the
+    sides whose circles rest on the belt (:func:`resting_sides`), settled as they are.
 
     Uncertainty: a side bounded by the belt lies between the outermost sample and the
     belt, ``gap/√12``; a steep flank's circle is a guess over the whole band it
@@ -177,7 +178,7 @@ def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, 
     """
     reach = np.asarray(reach, dtype=float).copy()
     doubt = np.zeros(4)
-    settled = resting_sides(circles, box)
+    settled = np.array(resting, bool)
     if not circles:
         return reach, doubt, settled
     local = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2) - box.center[:2], box.axes[:2, :2].T)

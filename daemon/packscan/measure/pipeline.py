@@ -165,14 +165,16 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
                 disc = replace(disc, radius=float(np.sqrt(seen_area / np.pi)), spread=0.0)
             side = 2.0 * disc.radius
             box = Box(side, side, top, np.array([*disc.center, top / 2.0]), box.axes)
-            circles, flank_box, hidden_flank, side_reach = [], box, 0.0, None
+            circles, flank_box, hidden_flank, flank_reach = [], box, 0.0, None
+            resting = np.zeros(4, bool)
             extrapolated = (disc.spread, disc.spread)   # the rim refitted: how sure it is (±)
         else:
             thin = max(1, len(points) // 20_000)   # enough samples per side segment
             circles = flank_circles(points[::thin], box)
             flank_box = box
+            resting = resting_sides(circles, box)   # decided once: bounds, hollows, straddle band
             reach, doubt, settled = belt_bounded_reach(
-                curved_side_extents(circles), circles, box, belt_xy)
+                curved_side_extents(circles), circles, box, belt_xy, resting)
             seen_to, seen_doubt, hidden = silhouette_reach(points[::thin], box, settled,
                                                            belt_xy[::max(1, len(belt_xy) // 20_000)])
             # the silhouette's flank outreaches the circle's (by more than a pixel or two:
@@ -184,18 +186,19 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             hidden_flank = float(hidden[outreach].sum())
             circles = [c for c in circles if not outreach[c.side]]
             box = extend_box(box, reach)
-            side_reach = reach
+            flank_reach = reach
             extrapolated = _per_dimension(doubt, flank_box, box)
-        reach = glare_reach(np.concatenate([c.glare_xy for c in clouds]), box, belt_xy)
-        if reach > options.max_glare_reach:
+        glare = glare_reach(np.concatenate([c.glare_xy for c in clouds]), box, belt_xy)
+        if glare > options.max_glare_reach:
             raise PackscanError(f"{where}: cameras: the object runs into saturated pixels that may "
-                                f"hide {reach:.1f} mm more of it (at most {options.max_glare_reach:g} "
+                                f"hide {glare:.1f} mm more of it (at most {options.max_glare_reach:g} "
                                 f"mm): lower the exposure or the projector's brightness")
         # the seed's box is reported beside the minimal one: ~20k points suffice
         pca = pca_box(_closed_by_footprint(points[::max(1, len(points) // 20_000)], field_))
     else:
         growth = top_spread = 0.0
-        circles, flank_box, disc, hidden_flank, side_reach = [], None, None, 0.0, None
+        circles, flank_box, disc, hidden_flank, flank_reach = [], None, None, 0.0, None
+        resting = np.zeros(4, bool)
         extrapolated = (0.0, 0.0)
         box = min_volume_box(points)
         pca = pca_box(points)
@@ -213,7 +216,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         seen_area = field_.area()
         if len(clouds) == 1:
             # the straddle band, less its part beside flanks resting on the belt (the circles')
-            edge_share = 1.0 - _resting_outline(circles, flank_box) if options.flank_volume else 1.0
+            edge_share = 1.0 - _resting_outline(circles, resting, flank_box) if options.flank_volume else 1.0
             volume += edge_share * edge_area * _outline_height(field_)
             seen_area += edge_area
         # several cameras: the outline cells' coverage is the best camera's, whose samples
@@ -221,7 +224,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         if disc is not None:   # the part of the disc no camera saw
             volume += max(0.0, disc.area - seen_area) * _height_beside_hidden(field_, disc)
         if options.flank_volume:
-            volume += flank_correction(field_, flank_box, circles, side_reach=side_reach) + hidden_flank
+            volume += flank_correction(field_, flank_box, circles, resting, side_reach=flank_reach) + hidden_flank
     else:
         centres = np.stack([c.centre for c in clouds])
         volume, info = _delaunay(points, centres[owner], field_, options)
@@ -371,12 +374,10 @@ def _fused_box(box: Box, outlines: list[np.ndarray], agree_mm: float = 3.0) -> B
                np.array([centre_xy[0], centre_xy[1], box.center[2]]), box.axes)
 
 
-def _resting_outline(circles, box) -> float:
-    """Fraction of ``box``'s outline along which flank circles rest on the belt."""
-    if not circles:
-        return 0.0
-    on_belt = resting_sides(circles, box)
-    span = sum(c.along[1] - c.along[0] for c in circles if on_belt[c.side])
+def _resting_outline(circles, resting: np.ndarray, box) -> float:
+    """Fraction of ``box``'s outline along which flank circles rest on the belt
+    (``resting`` (4,) bool sides, :func:`~packscan.measure.flanks.resting_sides`)."""
+    span = sum(c.along[1] - c.along[0] for c in circles if resting[c.side])
     return min(1.0, span / (2.0 * (box.length + box.width)))
 
 

@@ -140,8 +140,9 @@ def pixel_areas(x: np.ndarray, y: np.ndarray, usable: np.ndarray) -> np.ndarray:
     bool (h, w). The area is z of (P[c+1] − P[c]) × (P[r+1] − P[r]), from the
     right/lower neighbours or, where those are missing, the left/upper ones, signed so
     that surfaces facing up count positive (walls seen face on count about 0, their
-    noise cancelling); pixels with neither take the median. Summed over the samples of a region it estimates the
-    region's projected area without the bias of its outermost samples.
+    noise cancelling); pixels with neither take the median. Summed over the samples of
+    a region it estimates the region's projected area without the bias of its
+    outermost samples.
     """
     nan = np.float32(np.nan)
     x = np.where(usable, x, nan)

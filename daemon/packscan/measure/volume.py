@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
-from .flanks import resting_sides, side_frame
+from .flanks import side_frame
 from .geometry import column_max, column_mean, column_min
 from .segment import fill_holes, footprint_indices, nearest_set_cell, occupied_cells
 
@@ -265,8 +265,9 @@ def delaunay_volume(points: np.ndarray, normals: np.ndarray, seed: int = 0) -> D
                           int(peripheral.sum()))
 
 
-def flank_correction(field: HeightField, box, circles, max_reach: float = 12.0,
-                     samples: int = 64, side_reach: np.ndarray | None = None) -> float:
+def flank_correction(field: HeightField, box, circles, resting: np.ndarray,
+                     max_reach: float = 12.0, samples: int = 64,
+                     side_reach: np.ndarray | None = None) -> float:
     """Volume a top view misses or overcounts beside rounded flanks, mm³ (signed).
 
     A height field fills every column down to the belt, but under a rounded flank
@@ -275,8 +276,8 @@ def flank_correction(field: HeightField, box, circles, max_reach: float = 12.0,
     all. Per :class:`~packscan.measure.flanks.FlankCircle` (side frame: t mm out of the
     box side, z up):
 
-    - along a side where the circles rest on the belt
-      (:func:`~packscan.measure.flanks.resting_sides`) the circle is taken through its
+    - along a side where the circles rest on the belt (``resting`` (4,) bool, from
+      :func:`~packscan.measure.flanks.resting_sides`) the circle is taken through its
       fitted top and tangent to the belt (the top is measured, the lower arc is not),
       and the cells beyond its centre lose the part below its lower arc,
       ``max(0, zc − √(r² − (t − tc)²))``;
@@ -298,16 +299,15 @@ def flank_correction(field: HeightField, box, circles, max_reach: float = 12.0,
     xy = np.stack([field.origin[0] + (xs + 0.5) * field.cell, field.origin[1] + (ys + 0.5) * field.cell], axis=1)
     local = (xy - box.center[:2]) @ box.axes[:2, :2].T
     cell_area = field.cell ** 2
-    on_belt = resting_sides(circles, box)
     total = 0.0
     for c in circles:
         t, along = side_frame(local, box, c.side)
         # hollow below only if the flank rests on the belt (a lying bottle); a circle
         # high above it is a shoulder over a wall the top view cannot see, and one
         # running on below it a pouch's flank meeting the belt: their columns stay solid
-        resting = bool(on_belt[c.side])   # every segment of a resting side (its odd fits too)
+        on_belt = bool(resting[c.side])   # every segment of a resting side (its odd fits too)
         zc, r = c.zc, c.r
-        if resting:   # on the belt, through the fitted top: the top is measured, the lower arc is not
+        if on_belt:   # on the belt, through the fitted top: the top is measured, the lower arc is not
             zc = r = (c.zc + c.r) / 2.0
         span = c.along[1] - c.along[0]
         sel = (along >= c.along[0]) & (along < c.along[1]) & (t >= c.tc)
@@ -315,13 +315,13 @@ def flank_correction(field: HeightField, box, circles, max_reach: float = 12.0,
         if sel.any() and span > 0:
             # the footprint's own edge (outline cells by their coverage): the band beyond it is the circle's
             start = c.tc + float(weight[sel].sum()) * cell_area / span
-            if resting:
+            if on_belt:
                 low = zc - np.sqrt(np.maximum(r ** 2 - (t[sel] - c.tc) ** 2, 0.0))
                 total -= float((np.clip(low, 0.0, height[sel]) * weight[sel]).sum() * cell_area)
         far = min(c.tc + r, max_reach, np.inf if side_reach is None else float(side_reach[c.side]))
         if far > start:
             ts = np.linspace(start, far, samples)
             root = np.sqrt(np.maximum(r ** 2 - (ts - c.tc) ** 2, 0.0))
-            chord = np.maximum(zc + root, 0.0) - (np.maximum(zc - root, 0.0) if resting else 0.0)
+            chord = np.maximum(zc + root, 0.0) - (np.maximum(zc - root, 0.0) if on_belt else 0.0)
             total += float(np.trapezoid(chord, ts)) * span
     return total

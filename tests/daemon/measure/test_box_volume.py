@@ -6,7 +6,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from packscan.measure.box import Box, min_area_rectangle, min_volume_box, outline_disc, pca_box
-from packscan.measure.flanks import FlankCircle, belt_bounded_reach, silhouette_reach
+from packscan.measure.flanks import (FlankCircle, belt_bounded_reach, resting_sides,
+                                     silhouette_reach)
 from packscan.measure.volume import (delaunay_volume, height_field, heightfield_volume,
                                      quadric_normals, thin_points)
 
@@ -210,7 +211,8 @@ def test_a_steep_flank_ends_where_the_belt_is_first_seen_beside_it(zc, r, belt_a
     circle = FlankCircle(0, (-50.0, 50.0), tc=-r, zc=zc, r=r, t_last=-2.0)
     ys = np.linspace(-45, 45, 50)
     belt = np.stack([np.full(50, 100.0 + belt_at), ys], axis=1).astype(np.float32)
-    reach, _, _ = belt_bounded_reach(np.array([-1.0, 0.0, 0.0, 0.0]), [circle], box, belt)
+    reach, _, _ = belt_bounded_reach(np.array([-1.0, 0.0, 0.0, 0.0]), [circle], box, belt,
+                                         resting_sides([circle], box))
     assert reach[0] == pytest.approx(belt_at - 0.25 if moved else -1.0)
     assert np.all(reach[1:] == 0.0)
 
@@ -221,7 +223,8 @@ def test_a_flank_circle_overshooting_the_belt_seen_just_beside_it_stops_there():
     box = Box(200.0, 100.0, 16.0, np.array([0.0, 0.0, 8.0]), np.eye(3))
     circle = FlankCircle(0, (-50.0, 50.0), tc=-17.0, zc=-9.0, r=21.0, t_last=0.0)
     belt = np.stack([np.full(50, 101.0), np.linspace(-45, 45, 50)], axis=1).astype(np.float32)
-    reach, doubt, settled = belt_bounded_reach(np.array([4.0, 0.0, 0.0, 0.0]), [circle], box, belt)
+    reach, doubt, settled = belt_bounded_reach(np.array([4.0, 0.0, 0.0, 0.0]), [circle], box, belt,
+                                         resting_sides([circle], box))
     assert reach[0] == pytest.approx(1.0 - 0.25) and settled[0]
     assert doubt[0] == pytest.approx(1.0 / np.sqrt(12.0))
 
@@ -231,7 +234,8 @@ def test_a_steep_flank_never_reaches_beyond_the_belt_seen_beside_it():
     circle = FlankCircle(0, (-50.0, 50.0), tc=-40.0, zc=5.0, r=52.0, t_last=-3.0)
     belt = np.stack([np.full(50, 105.0), np.linspace(-45, 45, 50)], axis=1).astype(np.float32)
     # the circle's tangent 12 mm out; the belt is seen from 5 mm on (8 mm past the samples)
-    reach, doubt, _ = belt_bounded_reach(np.array([12.0, 0.0, 0.0, 0.0]), [circle], box, belt)
+    reach, doubt, _ = belt_bounded_reach(np.array([12.0, 0.0, 0.0, 0.0]), [circle], box, belt,
+                                         resting_sides([circle], box))
     assert reach[0] == pytest.approx(5.0 - 0.25)
     # a guess over the 7.75 mm it bridges: the truth may be anywhere there
     assert doubt[0] == pytest.approx(7.75 / np.sqrt(3.0)) and np.all(doubt[1:] == 0.0)
