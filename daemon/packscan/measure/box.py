@@ -41,7 +41,7 @@ class Box:
 
     def contains(self, points: np.ndarray, tolerance: float = 0.0) -> np.ndarray:
         """Mask (n,) of points (n, 3) inside the box grown by ``tolerance`` mm."""
-        local = small_matmul(points - self.center, self.axes.T)
+        local = small_matmul(points, self.axes.T, subtract=self.center)
         half = np.array([self.length, self.width, self.height]) / 2 + tolerance
         return np.all(np.abs(local) <= half, axis=1)
 

@@ -103,7 +103,7 @@ def flank_circles(points: np.ndarray, box: Box, band: float = 15.0, segments: in
     outwards) and the fit is good. Flat tops with sharp edges (boxes, tins) never
     qualify. ``points`` (n, 3) mm.
     """
-    local = small_matmul(points - box.center.astype(points.dtype), box.axes.T)
+    local = small_matmul(points, box.axes.T, subtract=box.center)
     half = np.array([box.length, box.width]) / 2
     near = ((np.abs(local[:, 0]) > half[0] - band) | (np.abs(local[:, 1]) > half[1] - band))
     points, local = points[near], local[near]
@@ -181,7 +181,8 @@ def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, 
     settled = np.array(resting, bool)
     if not circles:
         return reach, doubt, settled
-    local = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2) - box.center[:2], box.axes[:2, :2].T)
+    local = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2), box.axes[:2, :2].T,
+                        subtract=box.center[:2])
     for side in range(4):
         mine = [c for c in circles if c.side == side and c.runs_below]
         if not mine:
@@ -246,8 +247,9 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
     part is hidden). ``points`` (n, 3) mm; ``belt_xy`` (k, 2) mm.
     """
     reach, doubt, hidden = np.zeros(4), np.zeros(4), np.zeros(4)
-    local = small_matmul(points - box.center.astype(points.dtype), box.axes.T)
-    belt = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2) - box.center[:2], box.axes[:2, :2].T)
+    local = small_matmul(points, box.axes.T, subtract=box.center)
+    belt = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2), box.axes[:2, :2].T,
+                        subtract=box.center[:2])
     for side in np.flatnonzero(~np.asarray(settled, bool)):
         t, along = side_frame(local, box, side)
         near = t > -band

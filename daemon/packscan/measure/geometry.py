@@ -31,24 +31,47 @@ class UndistortLut:
     K: np.ndarray
 
 
-def small_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a @ b`` for a tall ``a`` (n, k) and a small ``b`` (k, m) or (k,), dtype of ``a``.
+def small_matmul(a: np.ndarray, b: np.ndarray, subtract: np.ndarray | None = None,
+                 add: np.ndarray | None = None) -> np.ndarray:
+    """``(a − subtract) @ b + add`` for a tall ``a`` (n, k) and a small ``b`` (k, m) or
+    (k,), ``subtract`` (k,) and ``add`` (m,) optional; dtype of ``a``.
 
     No BLAS call, whose worker threads spin and cost more than they save on this
-    product on a busy 2-core machine: OpenCV's ``transform`` (one SIMD pass; k, m ≤ 4,
-    float32/64), else broadcast multiply-adds — which numpy 2.4 runs 50 times slower
-    on the strided columns (15 ms against 0.3 ms for 300k x 3 here)."""
+    product on a busy 2-core machine: OpenCV's ``transform`` (one SIMD pass, the
+    offsets folded into its affine column; k, m ≤ 4, float32/64), else broadcast
+    multiply-adds — which numpy 2.4 runs 50 times slower on the strided columns (15 ms
+    against 0.3 ms for 300k x 3 here; a row offset alone, ``a − c``, costs 3 ms)."""
     b = np.asarray(b, dtype=a.dtype)
-    if (b.ndim == 2 and a.ndim == 2 and len(a) and a.shape[1] <= 4 and b.shape[1] <= 4
-            and a.dtype in (np.float32, np.float64)):
-        out = cv2.transform(np.ascontiguousarray(a).reshape(-1, 1, a.shape[1]), np.ascontiguousarray(b.T))
-        return out.reshape(len(a), b.shape[1])
     vector = b.ndim == 1
     b2 = b[:, None] if vector else b
+    offset = np.zeros(b2.shape[1], np.float64)
+    if subtract is not None:
+        offset -= np.asarray(subtract, np.float64) @ b2.astype(np.float64)
+    if add is not None:
+        offset += np.asarray(add, np.float64)
+    if (a.ndim == 2 and len(a) and a.shape[1] <= 4 and b2.shape[1] <= 4
+            and a.dtype in (np.float32, np.float64)):
+        m = np.ascontiguousarray(np.hstack([b2.T, offset[:, None].astype(a.dtype)])
+                                 if offset.any() else b2.T)
+        out = cv2.transform(np.ascontiguousarray(a).reshape(-1, 1, a.shape[1]), m)
+        out = out.reshape(len(a), b2.shape[1])
+        return out[:, 0] if vector else out
     out = a[:, :1] * b2[0]
     for i in range(1, a.shape[1]):
         out += a[:, i:i + 1] * b2[i]
+    if offset.any():
+        out += offset.astype(out.dtype)
     return out[:, 0] if vector else out
+
+
+def translate(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``a + v`` for a tall ``a`` (n, k ≤ 4) and a row ``v`` (k,), dtype of ``a``: one
+    OpenCV pass (numpy 2.4 broadcasts a row over a narrow array some 30 times slower)."""
+    v = np.asarray(v, np.float64).ravel()
+    if a.ndim == 2 and len(a) and a.shape[1] <= 4 and a.dtype in (np.float32, np.float64):
+        scalar = tuple(v) + (0.0,) * (4 - len(v))
+        return cv2.add(np.ascontiguousarray(a).reshape(-1, 1, a.shape[1]), scalar).reshape(a.shape)
+    return a + v.astype(a.dtype)
 
 
 def column_min(a: np.ndarray) -> np.ndarray:
@@ -189,7 +212,7 @@ def camera_rays(camera: Device, xy: np.ndarray, px: np.ndarray | None = None,
         xy = xy[py, px]
     xy = np.asarray(xy, dtype=np.float32)
     R = np.asarray(camera.R, dtype=np.float32)
-    dirs = small_matmul(xy, R[:2]) + R[2]  # (R^T · [x, y, 1])^T
+    dirs = small_matmul(xy, R[:2], add=R[2])  # (R^T · [x, y, 1])^T
     return camera.centre_world(), dirs
 
 
@@ -232,7 +255,7 @@ def triangulate_plane(origin: np.ndarray, directions: np.ndarray, s: np.ndarray,
                 # rays leaving the projector's image: keep the last estimate inside it
                 t = np.clip(np.nan_to_num(other_px, nan=K[b, 2]), 0.0, projector.size[b] - 1.0)
         lam = lam.astype(np.float32)
-    points = origin.astype(np.float32) + lam[:, None] * directions
+    points = translate(lam[:, None] * directions, origin)
     return lam, points
 
 

@@ -78,7 +78,7 @@ def glare_reach(glare_xy: np.ndarray, box, belt_xy: np.ndarray, cell: float = 2.
         xy = xy[~belt[iy, ix]]
         if len(xy) == 0:
             return 0.0
-    local = small_matmul(xy - box.center[:2], box.axes[:2, :2].T)
+    local = small_matmul(xy, box.axes[:2, :2].T, subtract=box.center[:2])
     half = np.array([box.length, box.width]) / 2.0
     return float(max(0.0, (np.abs(local) - half).max()))
 

@@ -154,8 +154,8 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         if beyond:
             raise PackscanError(f"{where}: projector: the object extends beyond the projected "
                                 f"field ({beyond} edge): it cannot be measured whole")
-        grown, growth = _grown_outline(outline, owner[_outline_mask(points, field_)], areas, owner,
-                                       clouds, pixel_mm, options, field_.area(), points, field_)
+        grown, growth = _grown_outline(outline, points, owner, areas, clouds, pixel_mm, options,
+                                       field_.area(), field_)
         box = _fused_box(upright_box(np.concatenate(grown), top), grown)
         disc = outline_disc(outline, np.stack([c.centre[:2] for c in clouds]))
         if disc is not None:   # round: the disc's square, whatever the cameras missed of the rim
@@ -286,10 +286,12 @@ def _beyond_projector(points: np.ndarray, projector, margin: float = 2.0) -> str
     return ", ".join(n for n, hit in names if hit)
 
 
-def _outline_mask(points: np.ndarray, field_) -> np.ndarray:
-    """Mask (n,) of the points in the footprint's outline cells and their neighbours: a
-    superset of the footprint's convex-hull vertices, a few percent of the points."""
-    inner = cv2.erode(field_.footprint.astype(np.uint8), np.ones((5, 5), np.uint8),
+def _outline_mask(points: np.ndarray, field_, footprint: np.ndarray | None = None) -> np.ndarray:
+    """Mask (n,) of the points in the outline cells of ``footprint`` (bool (ny, nx) on
+    ``field_``'s grid, default its own) and their neighbours: a superset of the convex-
+    hull vertices of the points of that footprint, a few percent of them."""
+    footprint = field_.footprint if footprint is None else footprint
+    inner = cv2.erode(footprint.astype(np.uint8), np.ones((5, 5), np.uint8),
                       borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
     ix = ((points[:, 0] - field_.origin[0]) / field_.cell).astype(np.int32)
     iy = ((points[:, 1] - field_.origin[1]) / field_.cell).astype(np.int32)
@@ -300,33 +302,39 @@ def _outline_points(points: np.ndarray, field_) -> np.ndarray:
     return points[_outline_mask(points, field_)]
 
 
-def _grown_outline(outline: np.ndarray, outline_owner: np.ndarray, areas: np.ndarray,
-                   owner: np.ndarray, clouds: list[CameraPoints], pixel_mm: float,
-                   options: MeasureOptions, single_area: float, points: np.ndarray,
-                   field_) -> tuple[list[np.ndarray], float]:
+def _grown_outline(outline: np.ndarray, points: np.ndarray, owner: np.ndarray, areas: np.ndarray,
+                   clouds: list[CameraPoints], pixel_mm: float, options: MeasureOptions,
+                   single_area: float, field_) -> tuple[list[np.ndarray], float]:
     """The fused footprint outline, every camera's hull grown by its own δ.
 
     Each camera's samples and straddle band give an unbiased footprint area (see
     :func:`_outline_growth`; with one camera ``single_area``, the height field's,
-    which also covers what a handle hides; with several, each camera's own samples
-    plus the cells of the fused footprint inside its hull that it did not see), hence
+    which also covers what a handle hides; with several, :func:`_camera_area`), hence
     its own δ; the union of the hulls, each grown by its δ (Minkowski sum with a
-    32-gon), is the outline of the fused cloud.
+    32-gon), is the outline of the fused cloud. ``outline``: the points of the fused
+    footprint's outline (:func:`_outline_points`); with several cameras each hull is
+    that of the camera's own outline (where another camera sees further, its outermost
+    samples lie inside the fused outline: its hull came out short and its δ, 1.1 mm,
+    made up for it on every side).
     Returns ``(one (m_i, 2) outline per camera, mean δ)``.
     """
     parts, deltas = [], []
     circle = np.stack([np.cos(np.linspace(0, 2 * np.pi, 32, endpoint=False)),
                        np.sin(np.linspace(0, 2 * np.pi, 32, endpoint=False))], axis=1)
     for i, cloud in enumerate(clouds):
-        mine = outline[outline_owner == i]
+        if len(clouds) == 1:
+            mine = outline
+        else:
+            mine = points[owner == i]
+            seen = occupied_cells(mine[:, :2], field_.origin, field_.cell, field_.footprint.shape)
+            mine = mine[_outline_mask(mine, field_, seen)]
         if len(mine) < 3:
             continue
         hull = cv2.convexHull(np.ascontiguousarray(mine[:, :2], dtype=np.float32).reshape(-1, 1, 2))
         if len(clouds) == 1:
             area = single_area + cloud.edge_area
         else:
-            area = (float(areas[owner == i].sum()) + cloud.edge_area
-                    + _unseen_in_hull(field_, points[owner == i], hull))
+            area = _camera_area(field_, points[owner == i], areas[owner == i], hull) + cloud.edge_area
         delta = _outline_growth(mine, area, cloud.pixel_mm or pixel_mm, options)
         hull = hull.reshape(-1, 2).astype(np.float64)
         parts.append((hull[:, None, :] + delta * circle[None]).reshape(-1, 2))
@@ -342,18 +350,26 @@ def _per_dimension(doubt: np.ndarray, flank_box: Box, box: Box) -> tuple[float, 
     return (along[1], along[0]) if swapped else along
 
 
-def _unseen_in_hull(field_, mine: np.ndarray, hull: np.ndarray, border_cells: int = 2) -> float:
-    """Area (mm²) of the fused footprint's cells, inside one camera's outline ``hull``
-    (m, 1, 2) mm less ``border_cells``, that hold none of its samples ``mine`` (n, 3):
-    what the others saw and it did not (its handle's shadow)."""
+def _camera_area(field_, mine: np.ndarray, mine_areas: np.ndarray, hull: np.ndarray,
+                 border_cells: int = 2) -> float:
+    """One camera's unbiased footprint area, mm², for the growth of its outline ``hull``
+    (m, 1, 2) mm: the fused footprint's inner cells within that hull (less
+    ``border_cells``) count whole, whether this camera saw them or not (its handle's
+    shadow, which the others saw); elsewhere its own samples ``mine`` (n, 3) count with
+    their pixel areas ``mine_areas`` (n,) mm². A cell half seen by it is no loss (partly
+    seen cells along a shadow's sides, counted by their samples, cost a handle box 1 mm)."""
     ny, nx = field_.footprint.shape
-    seen = occupied_cells(mine[:, :2], field_.origin, field_.cell, (ny, nx))
     inside = np.zeros((ny, nx), np.uint8)
     cells = ((hull.reshape(-1, 2) - field_.origin) / field_.cell).round().astype(np.int32)
     cv2.fillConvexPoly(inside, cells, 1)
     inside = cv2.erode(inside, np.ones((3, 3), np.uint8), iterations=border_cells).astype(bool)
-    unseen = inside & field_.footprint & ~seen
-    return float(np.count_nonzero(unseen)) * field_.cell ** 2
+    inner = cv2.erode(field_.footprint.astype(np.uint8), np.ones((3, 3), np.uint8),
+                      borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
+    whole = (inside & inner).reshape(-1)
+    ix = np.clip(((mine[:, 0] - field_.origin[0]) / field_.cell).astype(np.int64), 0, nx - 1)
+    iy = np.clip(((mine[:, 1] - field_.origin[1]) / field_.cell).astype(np.int64), 0, ny - 1)
+    outside = ~whole[iy * nx + ix]
+    return float(np.count_nonzero(whole)) * field_.cell ** 2 + float(mine_areas[outside].sum())
 
 
 def _fused_box(box: Box, outlines: list[np.ndarray], agree_mm: float = 3.0) -> Box:

@@ -13,9 +13,9 @@ import numpy as np
 from ..capture import Camera, Projector
 from ..patterns import Pattern
 from .decode import AxisDecode, decode_camera
-from .geometry import (UndistortLut, camera_rays, normalised_map, reference_plane_model,
-                       triangulate_plane, triangulate_reference_plane, triangulate_uv,
-                       undistort, undistort_lut)
+from .geometry import (UndistortLut, camera_rays, column_max, column_min, normalised_map,
+                       reference_plane_model, triangulate_plane, triangulate_reference_plane,
+                       triangulate_uv, undistort, undistort_lut)
 from .glare import glare_continuation
 from .options import MeasureOptions
 
@@ -59,32 +59,36 @@ class CameraPoints:
 def _triangulate(dec: dict[str, AxisDecode], valid: np.ndarray, x0: int, y0: int, step: int,
                  camera: Camera, normalised, projector: Projector,
                  lut: UndistortLut, options: MeasureOptions, other: np.ndarray | None = None
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Depths (n,), points (n, 3) and pixels (n, 2) of the ``valid`` pixels of a decoded
-    region whose pixel (0, 0) is camera pixel (x0, y0), sub-sampled by ``step``.
-    ``normalised``: the region's :func:`normalised_map`, or the camera's
-    :class:`UndistortLut` (bilinear look-ups for sparse pixels)."""
-    yy, xx = np.nonzero(valid)
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Depths (n,), points (n, 3), pixels (n, 2) and flat indices (n,) into ``valid``
+    of the ``valid`` pixels of a decoded region whose pixel (0, 0) is camera pixel
+    (x0, y0), sub-sampled by ``step``. ``normalised``: the region's
+    :func:`normalised_map`, or the camera's :class:`UndistortLut` (bilinear look-ups
+    for sparse pixels)."""
+    # flat indices: gathers by ``take`` run about four times faster than by (row, column)
+    idx = np.flatnonzero(valid)
+    yy, xx = np.divmod(idx, valid.shape[1])
     px, py = (xx * step + x0).astype(np.int32), (yy * step + y0).astype(np.int32)
     if isinstance(normalised, UndistortLut):
         xy = np.stack(undistort(normalised, px, py), axis=1)
     else:
-        xy = normalised[yy, xx]
+        xy = normalised.reshape(-1, 2).take(idx, axis=0)
     origin, dirs = camera_rays(camera, xy)
     if options.height_model == "reference_plane":
         axis = dec["u"]
         model = reference_plane_model(camera, projector, axis.finest_period)
-        depth, pts = triangulate_reference_plane(origin, dirs, axis.s[yy, xx], projector, model,
+        depth, pts = triangulate_reference_plane(origin, dirs, axis.s.take(idx), projector, model,
                                                  axis.finest_period)
     elif "u" in dec and "v" in dec:
-        depth, pts = triangulate_uv(origin, dirs, dec["u"].s[yy, xx], dec["v"].s[yy, xx], projector, lut)
+        depth, pts = triangulate_uv(origin, dirs, dec["u"].s.take(idx), dec["v"].s.take(idx),
+                                    projector, lut)
     else:
         axis = next(iter(dec.values()))
-        hint = None if other is None else other[yy, xx]
+        hint = None if other is None else other.take(idx)
         iterations = options.projector_iterations if hint is None else 1
-        depth, pts = triangulate_plane(origin, dirs, axis.s[yy, xx], axis.axis, projector, lut,
+        depth, pts = triangulate_plane(origin, dirs, axis.s.take(idx), axis.axis, projector, lut,
                                        iterations, hint)
-    return depth, pts, np.stack([px, py], axis=1)
+    return depth, pts, np.stack([px, py], axis=1), idx
 
 
 def _valid_of(dec: dict[str, AxisDecode]) -> np.ndarray:
@@ -116,21 +120,21 @@ def consistent_neighbours(depth: np.ndarray, jump_mm: float) -> np.ndarray:
     return count
 
 
-def largest_image_region(yy: np.ndarray, xx: np.ndarray, keep: np.ndarray,
-                         shape: tuple[int, int]) -> np.ndarray:
-    """Mask (n,) of the kept pixels ``(yy, xx)`` in the largest 8-connected image region.
+def largest_image_region(idx: np.ndarray, keep: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Mask (n,) of the kept pixels (flat indices ``idx`` into an image of ``shape``) in
+    the largest 8-connected image region.
 
     Without a belt every valid point would count as the object; a lit background
     surface seen through a gap (separated from the object by unreconstructed pixels)
     is dropped this way.
     """
     mask = np.zeros(shape, dtype=np.uint8)
-    mask[yy[keep], xx[keep]] = 1
+    mask.reshape(-1)[idx[keep]] = 1
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     if n <= 2:
-        return np.ones(len(yy), dtype=bool)
+        return np.ones(len(idx), dtype=bool)
     biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    return labels[yy, xx] == biggest
+    return labels.reshape(-1).take(idx) == biggest
 
 
 def pixel_areas(x: np.ndarray, y: np.ndarray, usable: np.ndarray) -> np.ndarray:
@@ -228,66 +232,67 @@ def camera_points(images: np.ndarray, patterns: list[Pattern], camera: Camera,
     if belt and step > 1:
         preview = decode_camera(images[:, ::step, ::step], patterns, projector.size, options)
         valid = _valid_of(preview)
-        yy, xx = np.nonzero(valid)
-        if yy.size:
+        pixels = np.zeros((0, 2), np.int32)
+        if valid.any():
             sub = _triangulate(preview, valid, 0, 0, step, camera, undistort_lut(camera),
                                projector, lut, options)
-            above = sub[1][:, 2] > options.belt_threshold
-            yy, xx = yy[above], xx[above]
-        if yy.size == 0:
+            pixels = sub[2][sub[1][:, 2] > options.belt_threshold]
+        if len(pixels) == 0:
             return CameraPoints.empty(camera.name, camera.centre_world())
         margin = options.roi_margin_px + step
-        x0, x1 = max(0, xx.min() * step - margin), min(width, xx.max() * step + margin + 1)
-        y0, y1 = max(0, yy.min() * step - margin), min(height, yy.max() * step + margin + 1)
+        (xmin, ymin), (xmax, ymax) = column_min(pixels), column_max(pixels)
+        x0, x1 = max(0, xmin - margin), min(width, xmax + margin + 1)
+        y0, y1 = max(0, ymin - margin), min(height, ymax + margin + 1)
         if not lut.identity and len(preview) == 1:
             other = _other_coordinate_hint(preview, sub[1], valid, step, projector, (x0, y0, x1, y1))
     region = images[:, y0:y1, x0:x1]
     dec = decode_camera(region, patterns, projector.size, options)
     valid = _valid_of(dec)
     decode_ms = (time.perf_counter() - start) * 1000.0
-    depth_img = np.full(valid.shape, np.nan, dtype=np.float32)
     normalised = normalised_map(camera, 8, (x0, y0, x1, y1))
-    depth, pts, pixels = _triangulate(dec, valid, x0, y0, 1, camera, normalised, projector, lut,
-                                      options, other)
+    depth, pts, pixels, idx = _triangulate(dec, valid, x0, y0, 1, camera, normalised, projector,
+                                           lut, options, other)
     if pts.shape[0] == 0:
         return CameraPoints.empty(camera.name, camera.centre_world())
-    yy, xx = pixels[:, 1] - y0, pixels[:, 0] - x0
-    depth_img[yy, xx] = depth
-    consistent = consistent_neighbours(depth_img, options.outlier_jump)[yy, xx] >= options.outlier_min_neighbours
+
+    def image(values: np.ndarray, where: np.ndarray, fill) -> np.ndarray:
+        """A region image holding ``values`` at the flat indices ``where``, else ``fill``."""
+        out = np.full(valid.size, fill, dtype=values.dtype)
+        out[where] = values
+        return out.reshape(valid.shape)
+
+    depth_img = image(depth.astype(np.float32), idx, np.nan)
+    consistent = (consistent_neighbours(depth_img, options.outlier_jump).reshape(-1).take(idx)
+                  >= options.outlier_min_neighbours)
     keep = consistent.copy()
     if belt:
         keep &= pts[:, 2] > options.belt_threshold
     elif keep.any() and options.largest_region_only:
-        keep &= largest_image_region(yy, xx, keep, valid.shape)
-    plane_x = np.zeros(valid.shape, dtype=np.float32)
-    plane_y = np.zeros(valid.shape, dtype=np.float32)
-    plane_x[yy, xx] = pts[:, 0]
-    plane_y[yy, xx] = pts[:, 1]
-    usable = np.zeros(valid.shape, dtype=bool)
-    usable[yy[keep], xx[keep]] = True
-    area = pixel_areas(plane_x, plane_y, usable)[yy[keep], xx[keep]]
+        keep &= largest_image_region(idx, keep, valid.shape)
+    kept = idx[keep]
+    usable = image(np.ones(len(kept), bool), kept, False)
+    area = pixel_areas(image(pts[:, 0], idx, 0), image(pts[:, 1], idx, 0), usable
+                       ).reshape(-1).take(kept)
     edge_area = 0.0
     belt_xy = np.zeros((0, 2), np.float32)
+    glare_xy = np.zeros((0, 2), np.float32)
     if belt:
         on = consistent & (np.abs(pts[:, 2]) <= min(options.belt_seen, options.belt_threshold))
         belt_xy = pts[on, :2].astype(np.float32)
-    if belt and keep.any():
-        on_belt = np.zeros(valid.shape, dtype=bool)
-        low = pts[:, 2] <= options.belt_threshold
-        on_belt[yy[low], xx[low]] = True
-        edge_area = straddle_area(usable, on_belt, float(np.median(area[::7])))
-    glare_xy = np.zeros((0, 2), np.float32)
-    if belt:
-        height_img = np.full(valid.shape, np.nan, dtype=np.float32)
-        height_img[yy[keep], xx[keep]] = pts[keep, 2]
+        if keep.any():
+            low = idx[pts[:, 2] <= options.belt_threshold]
+            on_belt = image(np.ones(len(low), bool), low, False)
+            edge_area = straddle_area(usable, on_belt, float(np.median(area[::7])))
+        height_img = image(pts[keep, 2].astype(np.float32), kept, np.nan)
         saturated = np.logical_or.reduce([d.saturated for d in dec.values()])  # from the decode
         glare_xy = glare_continuation(usable, saturated, height_img, normalised, camera)
     noise = depth_noise(np.where(depth_img > 0, depth_img, np.nan))
     f = float(np.asarray(camera.K)[0, 0])
     pixel_mm = float(np.median(depth[keep][::7])) / f if keep.any() else 0.0
-    return CameraPoints(camera.name, pts[keep], pixels[keep], camera.centre_world(), noise,
+    pixels = pixels[keep]
+    return CameraPoints(camera.name, pts[keep], pixels, camera.centre_world(), noise,
                         pixel_mm, area, decode_ms, edge_area,
-                        touched_borders(pixels[keep], (width, height)) if belt else "", belt_xy,
+                        touched_borders(pixels, (width, height)) if belt else "", belt_xy,
                         glare_xy)
 
 

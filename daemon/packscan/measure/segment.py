@@ -4,7 +4,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .geometry import column_min
+from .geometry import column_min, small_matmul
 
 
 def footprint_indices(xy: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray, tuple[int, int], np.ndarray]:
@@ -15,7 +15,7 @@ def footprint_indices(xy: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarr
     cell (0, 0)).
     """
     origin = column_min(xy) - cell
-    idx = ((xy - origin) / np.float32(cell)).astype(np.int32)
+    idx = small_matmul(xy, np.eye(2) / cell, subtract=origin).astype(np.int32)
     nx, ny = int(idx[:, 0].max()) + 2, int(idx[:, 1].max()) + 2
     return idx[:, 0], idx[:, 1], (nx, ny), origin
 

@@ -42,6 +42,12 @@ SCENES = {
     "pouch_tall": lambda: Scene("pouch_tall", (Placement(
         product("pouch", length=163.11, width=85.33, height=63.19), -16.13, 16.20, -32.01,
         882519748),)),
+    # a lying cylinder at the view's end: the second camera sees one flank further than
+    # the first, whose outermost samples then lie inside the fused outline (its hull
+    # came out short, and its growth, 1.1 mm all round, made the box 1.0 and 1.2 mm long)
+    "lying_cylinder_far": lambda: Scene("lying_cylinder_far", (Placement(
+        product("lying_cylinder", diameter=94.08, length=167.92), 146.24, 21.16, 51.61,
+        1117375826),)),
     # a tall box near the view's end: the second camera sees a 169 mm wall face on,
     # whose pixels cover no belt (the fused box came out 1.1 mm long)
     "box_tall_wall": lambda: Scene("box_tall_wall", (Placement(

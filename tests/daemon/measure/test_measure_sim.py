@@ -200,6 +200,15 @@ def test_a_wall_seen_face_on_by_a_second_camera_covers_no_belt():
     assert m.volume == pytest.approx(truth["volume"], rel=0.01)
 
 
+def test_each_camera_grows_its_own_outline_where_another_sees_further():
+    m, truth, box = _measured("lying_cylinder_far", cameras=2)
+    _assert_sides_within(box, truth["box"], 1.0)
+    unc = m.uncertainty.to_json()
+    for key in ("length", "width"):
+        assert abs(box[key] - truth["box"][key]) <= unc[key]
+    assert m.volume == pytest.approx(truth["volume"], rel=0.02)
+
+
 def test_a_tall_pouch_whose_flank_circles_turn_vertical_high_up_carries_its_doubt():
     """Circles through a tall pouch's upper flanks turn vertical 40-50 mm above the
     belt, short of its seams (the box was 5.5 and 7.7 mm short with a 0.5 mm U95): the

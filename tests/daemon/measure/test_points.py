@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from packscan.measure.geometry import small_matmul, translate
 from packscan.measure.points import consistent_neighbours
 from packscan.measure.segment import nearest_set_cell
 
@@ -46,3 +47,27 @@ def test_nearest_set_cell_is_as_near_as_the_exact_transform():
     rows, cols = np.indices(mask.shape)
     exact = distance_transform_edt(~mask)
     assert np.allclose(np.hypot(ry - rows, rx - cols), exact, atol=1e-9)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("k, m", [(2, 2), (2, 3), (3, 3), (3, 1), (5, 3)])
+def test_small_matmul_folds_the_offsets_into_one_pass(dtype, k, m):
+    rng = np.random.default_rng(k * 10 + m)
+    a = rng.normal(100.0, 50.0, (1000, k)).astype(dtype)
+    b, c, d = rng.normal(size=(k, m)), rng.normal(size=k) * 100, rng.normal(size=m) * 10
+    tol = 1e-3 if dtype == np.float32 else 1e-9
+    out = small_matmul(a, b, subtract=c, add=d)
+    assert out.dtype == dtype and out.shape == (1000, m)
+    assert np.allclose(out, (a.astype(np.float64) - c) @ b + d, rtol=tol, atol=tol * 100)
+    assert np.allclose(small_matmul(a, b), a.astype(np.float64) @ b, rtol=tol, atol=tol * 100)
+    assert np.allclose(small_matmul(a, b[:, 0], add=d[:1]), a.astype(np.float64) @ b[:, 0] + d[0],
+                       rtol=tol, atol=tol * 100)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4, 5])
+def test_translate_adds_the_row_to_every_point(k):
+    a = np.random.default_rng(k).normal(size=(500, k)).astype(np.float32)
+    v = np.arange(1.0, k + 1.0)
+    out = translate(a, v)
+    assert out.shape == a.shape and out.dtype == a.dtype
+    assert np.allclose(out, a + v.astype(np.float32))
