@@ -244,15 +244,24 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
     (4,) bool sides are left as they are (see :func:`belt_bounded_reach`): any other
     circle is a guess this one may outreach — one running on below the belt, or one
     turning vertical high above it (through a pouch's upper flank, whose steepest
-    part is hidden). ``points`` (n, 3) mm; ``belt_xy`` (k, 2) mm.
+    part is hidden). A side with next to no samples within ``band`` (a tenth of the
+    top view's density) is left where it is with the doubt of the longest
+    continuation. ``points`` (n, 3) mm; ``belt_xy`` (k, 2) mm.
     """
     reach, doubt, hidden = np.zeros(4), np.zeros(4), np.zeros(4)
     local = small_matmul(points, box.axes.T, subtract=box.center)
     belt = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2), box.axes[:2, :2].T,
                         subtract=box.center[:2])
+    density = len(points) / max(box.length * box.width, 1e-9)     # samples per mm² of the top view
     for side in np.flatnonzero(~np.asarray(settled, bool)):
         t, along = side_frame(local, box, side)
         near = t > -band
+        if np.count_nonzero(near) < 0.1 * density * band * (box.width, box.length)[side // 2]:
+            # next to no samples near this side (a pouch's steep far flank, seen only
+            # in a few stray pixels): where its seam lies is not known within a
+            # continuation's reach (a side 2.5 mm short carried no doubt)
+            doubt[side] = max_reach / np.sqrt(3.0)
+            continue
         if np.count_nonzero(near) < 50:
             continue
         t, z, along = t[near].astype(np.float64), points[near, 2].astype(np.float64), along[near]

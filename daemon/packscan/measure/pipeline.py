@@ -181,7 +181,9 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             # where both agree, the circle's tangent stands, with its own doubt)
             outreach = seen_to > reach + np.where(reach > 0, OUTREACH_MM, 0.0)
             reach = np.where(outreach, seen_to, reach)
-            doubt = np.where(outreach, seen_doubt, doubt)
+            # a side the silhouette found next to unsampled keeps the larger doubt
+            unseen = (seen_to <= 0) & (seen_doubt > 0)
+            doubt = np.where(outreach, seen_doubt, np.where(unseen, np.maximum(doubt, seen_doubt), doubt))
             # the hidden flank's volume: the silhouette's where it outreaches, else the circles'
             hidden_flank = float(hidden[outreach].sum())
             circles = [c for c in circles if not outreach[c.side]]

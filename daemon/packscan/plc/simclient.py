@@ -36,6 +36,18 @@ from ..errors import PackscanError
 from .registers import CONTROL_BASE, STATUS_BASE, STATUS_COUNT, Control, Status, decode_status
 
 log = logging.getLogger("packscan.plc.sim")
+
+
+class _OwnTimeouts(logging.Filter):
+    """Drops pymodbus' report of a request that got no answer, with its hex dump of the
+    last 20 frames: the simulated PLC counts those itself (``connection_errors``), and a
+    fault test that pulls the appliance's link printed screens of them."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "No response received" not in record.getMessage()
+
+
+_PYMODBUS_LOG = logging.getLogger("pymodbus.logging")
 # a result is new when any of these differ (RESULT_SEQ alone may repeat after the
 # appliance restarts); NaN never equals itself, so compare their text
 _RESULT_KEY = ("RESULT_SEQ", "RESULT_PART_ID", "VERDICT", "VERDICT_REASONS", "RECIPE_ACTIVE",
@@ -73,6 +85,8 @@ class SimulatedPlc:
         self.refused: list[int] = []
         self.connection_errors = 0
         self.last_status: dict = {}
+        if not any(isinstance(f, _OwnTimeouts) for f in _PYMODBUS_LOG.filters):
+            _PYMODBUS_LOG.addFilter(_OwnTimeouts())
         self._client = AsyncModbusTcpClient(host, port=port, timeout=timeout_s, retries=0,
                                             reconnect_delay=0.1, reconnect_delay_max=1.0)
         self._requests: deque[tuple[int, int, asyncio.Future]] = deque()

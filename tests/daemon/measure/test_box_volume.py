@@ -277,3 +277,24 @@ def test_a_far_flank_seen_to_its_silhouette_is_continued_to_the_belt(shape):
     else:
         assert reach[0] == 0.0 and doubt[0] == 0.0 and hidden[0] == 0.0
     assert np.all(reach[1:] == 0.0) and np.all(hidden[1:] == 0.0)
+
+
+def test_a_side_seen_in_a_few_stray_samples_only_carries_the_longest_continuations_doubt():
+    """A pouch's steep far flank may show in a handful of pixels only: the side stays
+    where they put it, but where its seam lies is not known (a side 2.5 mm short of a
+    random pouch carried no doubt at all)."""
+    box = Box(200.0, 100.0, 40.0, np.array([0.0, 0.0, 20.0]), np.eye(3))
+    rng = np.random.default_rng(5)
+    top = np.column_stack([rng.uniform(-100, 80, 20000), rng.uniform(-50, 50, 20000),
+                           np.full(20000, 40.0)])
+    stray = np.column_stack([np.linspace(86, 100, 8), np.linspace(-40, 40, 8), np.full(8, 20.0)])
+    points = np.concatenate([top, stray]).astype(np.float32)
+    reach, doubt, hidden = silhouette_reach(points, box, np.array([False, True, True, True]),
+                                            np.zeros((0, 2), np.float32))
+    assert reach[0] == 0.0 and hidden[0] == 0.0
+    assert doubt[0] == pytest.approx(12.0 / np.sqrt(3.0))
+    # the same side sampled like the rest of the top is no such side
+    dense = np.column_stack([rng.uniform(80, 100, 2000), rng.uniform(-50, 50, 2000), np.full(2000, 40.0)])
+    _, doubt, _ = silhouette_reach(np.concatenate([top, dense]).astype(np.float32), box,
+                                   np.array([False, True, True, True]), np.zeros((0, 2), np.float32))
+    assert doubt[0] == 0.0
