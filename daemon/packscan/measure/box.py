@@ -39,9 +39,16 @@ class Box:
                 "yaw_deg": round(self.yaw_deg, 3),
                 "center": [round(float(c), digits) for c in self.center]}
 
+    def local(self, points: np.ndarray) -> np.ndarray:
+        """Points (n, 3) mm, or belt-plane points (n, 2) mm of an upright box, in the
+        box's frame: along its length, width (and height), from its centre; dtype of
+        ``points``."""
+        k = points.shape[1]
+        return small_matmul(points, self.axes[:k, :k].T, subtract=self.center[:k])
+
     def contains(self, points: np.ndarray, tolerance: float = 0.0) -> np.ndarray:
         """Mask (n,) of points (n, 3) inside the box grown by ``tolerance`` mm."""
-        local = small_matmul(points, self.axes.T, subtract=self.center)
+        local = self.local(points)
         half = np.array([self.length, self.width, self.height]) / 2 + tolerance
         return np.all(np.abs(local) <= half, axis=1)
 

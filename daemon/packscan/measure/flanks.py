@@ -7,7 +7,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from .box import Box
-from .geometry import small_matmul
 
 
 @dataclass(frozen=True)
@@ -103,7 +102,7 @@ def flank_circles(points: np.ndarray, box: Box, band: float = 15.0, segments: in
     outwards) and the fit is good. Flat tops with sharp edges (boxes, tins) never
     qualify. ``points`` (n, 3) mm.
     """
-    local = small_matmul(points, box.axes.T, subtract=box.center)
+    local = box.local(points)
     half = np.array([box.length, box.width]) / 2
     near = ((np.abs(local[:, 0]) > half[0] - band) | (np.abs(local[:, 1]) > half[1] - band))
     points, local = points[near], local[near]
@@ -181,8 +180,7 @@ def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, 
     settled = np.array(resting, bool)
     if not circles:
         return reach, doubt, settled
-    local = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2), box.axes[:2, :2].T,
-                        subtract=box.center[:2])
+    local = box.local(belt_xy.astype(np.float64).reshape(-1, 2))
     for side in range(4):
         mine = [c for c in circles if c.side == side and c.runs_below]
         if not mine:
@@ -249,9 +247,8 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
     continuation. ``points`` (n, 3) mm; ``belt_xy`` (k, 2) mm.
     """
     reach, doubt, hidden = np.zeros(4), np.zeros(4), np.zeros(4)
-    local = small_matmul(points, box.axes.T, subtract=box.center)
-    belt = small_matmul(belt_xy.astype(np.float64).reshape(-1, 2), box.axes[:2, :2].T,
-                        subtract=box.center[:2])
+    local = box.local(points)
+    belt = box.local(belt_xy.astype(np.float64).reshape(-1, 2))
     density = len(points) / max(box.length * box.width, 1e-9)     # samples per mm² of the top view
     for side in np.flatnonzero(~np.asarray(settled, bool)):
         t, along = side_frame(local, box, side)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .geometry import camera_rays, column_max, column_min, small_matmul
+from .geometry import camera_rays, column_max, column_min
 from .segment import fill_holes, occupied_cells
 
 MAX_GLARE_SAMPLES = 20_000
@@ -78,7 +78,7 @@ def glare_reach(glare_xy: np.ndarray, box, belt_xy: np.ndarray, cell: float = 2.
         xy = xy[~belt[iy, ix]]
         if len(xy) == 0:
             return 0.0
-    local = small_matmul(xy, box.axes[:2, :2].T, subtract=box.center[:2])
+    local = box.local(xy)
     half = np.array([box.length, box.width]) / 2.0
     return float(max(0.0, (np.abs(local) - half).max()))
 

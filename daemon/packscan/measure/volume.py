@@ -297,7 +297,7 @@ def flank_correction(field: HeightField, box, circles, resting: np.ndarray,
     weight = field.cell_weights()[ys, xs]
     height = field.height[ys, xs]
     xy = np.stack([field.origin[0] + (xs + 0.5) * field.cell, field.origin[1] + (ys + 0.5) * field.cell], axis=1)
-    local = (xy - box.center[:2]) @ box.axes[:2, :2].T
+    local = box.local(xy)
     cell_area = field.cell ** 2
     total = 0.0
     for c in circles:
