@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from .geometry import camera_rays, column_max, column_min
-from .segment import fill_holes, occupied_cells
+from .segment import fill_holes, flat_cells, occupied_cells
 
 MAX_GLARE_SAMPLES = 20_000
 
@@ -74,8 +74,7 @@ def glare_reach(glare_xy: np.ndarray, box, belt_xy: np.ndarray, cell: float = 2.
         origin = column_min(xy) - cell
         shape = tuple(int(n) for n in np.floor((column_max(xy) - origin) / cell)[::-1] + 2)
         belt = occupied_cells(belt_xy.astype(np.float64), origin, cell, shape)
-        ix, iy = (np.floor((xy - origin) / cell).astype(np.int64)).T
-        xy = xy[~belt[iy, ix]]
+        xy = xy[~belt.reshape(-1)[flat_cells(xy, origin, cell, shape)]]
         if len(xy) == 0:
             return 0.0
     local = box.local(xy)

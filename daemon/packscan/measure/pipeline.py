@@ -17,7 +17,7 @@ from .geometry import undistort_lut
 from .glare import glare_reach
 from .options import MeasureOptions, check_options
 from .points import CameraPoints, camera_points
-from .segment import largest_object, occupied_cells
+from .segment import flat_cells, interior, largest_object, occupied_cells
 from .uncertainty import Uncertainty, box_uncertainty
 from .volume import (border_quantile, delaunay_volume, flank_correction, height_field,
                      heightfield_volume, quadric_normals, thin_points)
@@ -293,11 +293,8 @@ def _outline_mask(points: np.ndarray, field_, footprint: np.ndarray | None = Non
     ``field_``'s grid, default its own) and their neighbours: a superset of the convex-
     hull vertices of the points of that footprint, a few percent of them."""
     footprint = field_.footprint if footprint is None else footprint
-    inner = cv2.erode(footprint.astype(np.uint8), np.ones((5, 5), np.uint8),
-                      borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
-    ix = ((points[:, 0] - field_.origin[0]) / field_.cell).astype(np.int32)
-    iy = ((points[:, 1] - field_.origin[1]) / field_.cell).astype(np.int32)
-    return ~inner[iy, ix]
+    inner = interior(footprint, 5).reshape(-1)
+    return ~inner[flat_cells(points, field_.origin, field_.cell, footprint.shape)]
 
 
 def _outline_points(points: np.ndarray, field_) -> np.ndarray:
@@ -365,12 +362,9 @@ def _camera_area(field_, mine: np.ndarray, mine_areas: np.ndarray, hull: np.ndar
     cells = ((hull.reshape(-1, 2) - field_.origin) / field_.cell).round().astype(np.int32)
     cv2.fillConvexPoly(inside, cells, 1)
     inside = cv2.erode(inside, np.ones((3, 3), np.uint8), iterations=border_cells).astype(bool)
-    inner = cv2.erode(field_.footprint.astype(np.uint8), np.ones((3, 3), np.uint8),
-                      borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
-    whole = (inside & inner).reshape(-1)
-    ix = np.clip(((mine[:, 0] - field_.origin[0]) / field_.cell).astype(np.int64), 0, nx - 1)
-    iy = np.clip(((mine[:, 1] - field_.origin[1]) / field_.cell).astype(np.int64), 0, ny - 1)
-    outside = ~whole[iy * nx + ix]
+    whole = (inside & interior(field_.footprint)).reshape(-1)
+    flat = flat_cells(mine, field_.origin, field_.cell, (ny, nx))
+    outside = (flat < 0) | ~whole[flat]
     return float(np.count_nonzero(whole)) * field_.cell ** 2 + float(mine_areas[outside].sum())
 
 
@@ -401,9 +395,7 @@ def _resting_outline(circles, resting: np.ndarray, box) -> float:
 
 def _outline_height(field_) -> float:
     """Mean height of the footprint's outline cells, mm."""
-    inner = cv2.erode(field_.footprint.astype(np.uint8), np.ones((3, 3), np.uint8),
-                      borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
-    outline = field_.footprint & ~inner
+    outline = field_.footprint & ~interior(field_.footprint)
     return float(field_.height[outline].mean()) if outline.any() else 0.0
 
 

@@ -7,6 +7,30 @@ import numpy as np
 from .geometry import column_min, small_matmul
 
 
+def grid_cells(xy: np.ndarray, origin: np.ndarray, cell: float) -> np.ndarray:
+    """Column and row (n, 2) int64 of the ``cell``-mm square of a grid with corner
+    ``origin`` (2,) mm that holds each point ``xy`` (n, ≥2) mm, in one OpenCV pass
+    (numpy 2.4 broadcasts the offset over a narrow array some 30 times slower)."""
+    scaled = small_matmul(np.ascontiguousarray(xy[:, :2]), np.eye(2) / cell, subtract=origin)
+    return np.floor(scaled).astype(np.int64)
+
+
+def flat_cells(xy: np.ndarray, origin: np.ndarray, cell: float, shape: tuple[int, int]) -> np.ndarray:
+    """Flat index (n,) int64 into a grid of ``shape`` (ny, nx) (see :func:`grid_cells`)
+    of each point's cell; −1 for points off the grid."""
+    ij = grid_cells(xy, origin, cell)
+    ny, nx = shape
+    on = (ij[:, 0] >= 0) & (ij[:, 0] < nx) & (ij[:, 1] >= 0) & (ij[:, 1] < ny)
+    return np.where(on, ij[:, 1] * nx + ij[:, 0], -1)
+
+
+def interior(mask: np.ndarray, size: int = 3) -> np.ndarray:
+    """Cells (h, w) bool of ``mask`` whose ``size`` x ``size`` neighbourhood lies in it
+    (beyond the grid counts as outside): ``mask`` less its outline."""
+    return cv2.erode(mask.astype(np.uint8), np.ones((size, size), np.uint8),
+                     borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
+
+
 def footprint_indices(xy: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray, tuple[int, int], np.ndarray]:
     """Grid cells of belt-plane points.
 
@@ -15,7 +39,7 @@ def footprint_indices(xy: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarr
     cell (0, 0)).
     """
     origin = column_min(xy) - cell
-    idx = small_matmul(xy, np.eye(2) / cell, subtract=origin).astype(np.int32)
+    idx = grid_cells(xy, origin, cell)
     nx, ny = int(idx[:, 0].max()) + 2, int(idx[:, 1].max()) + 2
     return idx[:, 0], idx[:, 1], (nx, ny), origin
 
@@ -52,13 +76,10 @@ def fill_holes(mask: np.ndarray) -> np.ndarray:
 def occupied_cells(xy: np.ndarray, origin: np.ndarray, cell: float, shape: tuple[int, int]) -> np.ndarray:
     """Cells (ny, nx) bool of a grid (corner ``origin`` (2,) mm, ``cell`` mm, ``shape``
     (ny, nx)) that hold any of the points ``xy`` (n, 2) mm; points off the grid ignored."""
-    ny, nx = shape
-    ix = np.floor((xy[:, 0] - origin[0]) / cell).astype(np.int64)
-    iy = np.floor((xy[:, 1] - origin[1]) / cell).astype(np.int64)
-    ok = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-    out = np.zeros(ny * nx, bool)
-    out[iy[ok] * nx + ix[ok]] = True
-    return out.reshape(ny, nx)
+    flat = flat_cells(xy, origin, cell, shape)
+    out = np.zeros(shape[0] * shape[1], bool)
+    out[flat[flat >= 0]] = True
+    return out.reshape(shape)
 
 
 def nearest_set_cell(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
