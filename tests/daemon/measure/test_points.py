@@ -6,7 +6,7 @@ import pytest
 
 from packscan.measure.geometry import small_matmul, translate
 from packscan.measure.points import consistent_neighbours
-from packscan.measure.segment import nearest_set_cell
+from packscan.measure.segment import flat_cells, grid_cells, interior, nearest_set_cell
 
 
 def _plain_count(depth: np.ndarray, jump: float) -> np.ndarray:
@@ -71,3 +71,19 @@ def test_translate_adds_the_row_to_every_point(k):
     out = translate(a, v)
     assert out.shape == a.shape and out.dtype == a.dtype
     assert np.allclose(out, a + v.astype(np.float32))
+
+
+def test_grid_cells_floor_from_the_corner_and_flat_cells_mark_points_off_the_grid():
+    xy = np.array([[10.0, 20.0], [10.99, 21.5], [9.99, 20.0], [14.5, 23.9], [16.2, 20.0]], np.float32)
+    origin = np.array([10.0, 20.0])
+    assert grid_cells(xy, origin, 1.0).tolist() == [[0, 0], [0, 1], [-1, 0], [4, 3], [6, 0]]
+    # a grid of 4 rows by 5 columns: the third point is left of it, the last beyond it
+    assert flat_cells(xy, origin, 1.0, (4, 5)).tolist() == [0, 5, -1, 19, -1]
+
+
+def test_interior_is_the_mask_less_its_outline():
+    mask = np.zeros((6, 7), bool)
+    mask[1:5, 1:6] = True
+    inner = interior(mask)
+    assert inner.sum() == 2 * 3 and inner[2:4, 2:5].all()
+    assert not interior(np.ones((3, 3), bool), 3)[0].any()   # beyond the grid is outside
