@@ -23,6 +23,7 @@ from .volume import (border_quantile, delaunay_volume, flank_correction, height_
                      heightfield_volume, quadric_normals, thin_points)
 
 FORMAT = "packscan-measurement/1"
+OUTREACH_MM = 1.0   # how far a silhouette's flank must outreach a circle's to replace it
 
 
 class NoObjectError(PackscanError):
@@ -96,9 +97,6 @@ def _where(capture: Capture) -> str:
     return str(capture.root / "capture.json") if capture.root is not None else "capture.json"
 
 
-OUTREACH_MM = 1.0
-
-
 def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> Measurement:
     """Measure the object of a calibrated capture (images in memory).
 
@@ -146,6 +144,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         belt_xy = np.concatenate([c.belt_xy for c in clouds])
         field_ = height_field(points, options.heightfield_cell, areas=areas, groups=owner,
                               belt_xy=belt_xy)
+        field_area = field_.area()
         top, top_spread = _robust_top(field_, noise)
         # another camera's samples may fill one camera's straddle band: the least is kept
         edge_area = min(c.edge_area for c in clouds if len(c.points)) if len(clouds) > 1 else clouds[0].edge_area
@@ -155,11 +154,12 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             raise PackscanError(f"{where}: projector: the object extends beyond the projected "
                                 f"field ({beyond} edge): it cannot be measured whole")
         grown, growth = _grown_outline(outline, points, owner, areas, clouds, pixel_mm, options,
-                                       field_.area(), field_)
+                                       field_area, field_)
         box = _fused_box(upright_box(np.concatenate(grown), top), grown)
         disc = outline_disc(outline, np.stack([c.centre[:2] for c in clouds]))
+        thin = max(1, len(points) // 20_000)   # enough samples per side segment, and for the seed's box
         if disc is not None:   # round: the disc's square, whatever the cameras missed of the rim
-            seen_area = field_.area() + edge_area
+            seen_area = field_area + edge_area
             if len(clouds) == 1 and seen_area >= 0.98 * disc.area:
                 # the whole disc was sampled: its unbiased area sets the radius
                 disc = replace(disc, radius=float(np.sqrt(seen_area / np.pi)), spread=0.0)
@@ -169,7 +169,6 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             resting = np.zeros(4, bool)
             extrapolated = (disc.spread, disc.spread)   # the rim refitted: how sure it is (±)
         else:
-            thin = max(1, len(points) // 20_000)   # enough samples per side segment
             circles = flank_circles(points[::thin], box)
             flank_box = box
             resting = resting_sides(circles, box)   # decided once: bounds, hollows, straddle band
@@ -180,10 +179,10 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             # the silhouette's flank outreaches the circle's (by more than a pixel or two:
             # where both agree, the circle's tangent stands, with its own doubt)
             outreach = seen_to > reach + np.where(reach > 0, OUTREACH_MM, 0.0)
+            # where no circle moves a side out, the silhouette's doubt counts too (a side
+            # seen in a few stray pixels only, whose seam may lie anywhere near)
+            doubt = np.where(outreach, seen_doubt, np.where(reach > 0, doubt, np.maximum(doubt, seen_doubt)))
             reach = np.where(outreach, seen_to, reach)
-            # a side the silhouette found next to unsampled keeps the larger doubt
-            unseen = (seen_to <= 0) & (seen_doubt > 0)
-            doubt = np.where(outreach, seen_doubt, np.where(unseen, np.maximum(doubt, seen_doubt), doubt))
             # the hidden flank's volume: the silhouette's where it outreaches, else the circles'
             hidden_flank = float(hidden[outreach].sum())
             circles = [c for c in circles if not outreach[c.side]]
@@ -195,8 +194,8 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             raise PackscanError(f"{where}: cameras: the object runs into saturated pixels that may "
                                 f"hide {glare:.1f} mm more of it (at most {options.max_glare_reach:g} "
                                 f"mm): lower the exposure or the projector's brightness")
-        # the seed's box is reported beside the minimal one: ~20k points suffice
-        pca = pca_box(_closed_by_footprint(points[::max(1, len(points) // 20_000)], field_))
+        # the seed's box is reported beside the minimal one
+        pca = pca_box(_closed_by_footprint(points[::thin], field_))
     else:
         growth = top_spread = 0.0
         circles, flank_box, disc, hidden_flank, flank_reach = [], None, None, 0.0, None
@@ -215,7 +214,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         if field_ is None:
             raise PackscanError(f"{where}: belt: false: a height-field volume needs the belt plane")
         volume = heightfield_volume(field_)
-        seen_area = field_.area()
+        seen_area = field_area
         if len(clouds) == 1:
             # the straddle band, less its part beside flanks resting on the belt (the circles')
             edge_share = 1.0 - _resting_outline(circles, resting, flank_box) if options.flank_volume else 1.0
@@ -324,16 +323,16 @@ def _grown_outline(outline: np.ndarray, points: np.ndarray, owner: np.ndarray, a
         if len(clouds) == 1:
             mine = outline
         else:
-            mine = points[owner == i]
-            seen = occupied_cells(mine[:, :2], field_.origin, field_.cell, field_.footprint.shape)
-            mine = mine[_outline_mask(mine, field_, seen)]
+            own_points, own_areas = points[owner == i], areas[owner == i]
+            seen = occupied_cells(own_points, field_.origin, field_.cell, field_.footprint.shape)
+            mine = own_points[_outline_mask(own_points, field_, seen)]
         if len(mine) < 3:
             continue
         hull = cv2.convexHull(np.ascontiguousarray(mine[:, :2], dtype=np.float32).reshape(-1, 1, 2))
         if len(clouds) == 1:
             area = single_area + cloud.edge_area
         else:
-            area = _camera_area(field_, points[owner == i], areas[owner == i], hull) + cloud.edge_area
+            area = _camera_area(field_, own_points, own_areas, hull) + cloud.edge_area
         delta = _outline_growth(mine, area, cloud.pixel_mm or pixel_mm, options)
         hull = hull.reshape(-1, 2).astype(np.float64)
         parts.append((hull[:, None, :] + delta * circle[None]).reshape(-1, 2))
