@@ -47,6 +47,29 @@ class FlankCircle:
 RESTING_MM, RESTING_FRACTION = 3.0, 0.1
 
 
+@dataclass(frozen=True)
+class SilhouetteFlank:
+    """A flank seen down to a silhouette, continued to its seam on the belt, for
+    ``along`` (lo, hi) mm of one ``side`` (box frame, as :class:`FlankCircle`): its
+    outermost sample lies ``last`` mm out of the side, and beyond it z² follows the
+    quadratic ``z2`` (coefficients highest first, of t − ``last``) down to the seam
+    ``extent`` mm further out."""
+
+    side: int
+    along: tuple[float, float]
+    last: float
+    z2: tuple[float, float, float]
+    extent: float
+
+    def section(self, start: float, samples: int = 33) -> float:
+        """The profile's cross-section from ``start`` mm (of t − ``last``; negative
+        inside the last sample) out to the seam, ∫ √z² dt, mm²."""
+        if self.extent <= start:
+            return 0.0
+        d = np.linspace(start, self.extent, samples)
+        return float(np.trapezoid(np.sqrt(np.maximum(np.polyval(self.z2, d), 0.0)), d))
+
+
 def side_frame(local: np.ndarray, box: Box, side: int) -> tuple[np.ndarray, np.ndarray]:
     """``(t, along)`` (n,) mm of points ``local`` (n, ≥2) in ``box``'s frame, for one
     ``side`` (0 +length, 1 −length, 2 +width, 3 −width): ``t`` out of that side (≤ 0
@@ -221,24 +244,26 @@ def extend_box(box: Box, reach: np.ndarray) -> Box:
 def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy: np.ndarray,
                      band: float = 15.0, segments: int = 8, outer: float = 3.0,
                      min_slope: float = 0.5, max_reach: float = 12.0, margin: float = 0.25
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                     ) -> tuple[np.ndarray, np.ndarray, list[SilhouetteFlank]]:
     """How far each side of an upright ``box`` must move out (4,) mm, the standard
-    uncertainty that leaves (4,) mm, and the volume of the hidden flank beyond the
-    samples (4,) mm³, where the samples end on a falling slope that no flank circle
-    explains: a flank seen down to the camera's silhouette of it (far side) or to the
-    projector's (near side).
+    uncertainty that leaves (4,) mm, and the hidden flanks beyond the samples (a
+    :class:`SilhouetteFlank` per segment of the sides that have one), where the
+    samples end on a falling slope that no flank circle explains: a flank seen down to
+    the camera's silhouette of it (far side) or to the projector's (near side).
 
     At the silhouette the view ray grazes the surface, so the slope there is the ray's;
-    below it the flank is hidden. Continued as a flank that turns vertical at the
-    belt, ``z² ∝ (t₀ − t)`` (a seam on the belt, the steepest convex end), it reaches
-    ``z_s / (2·|slope|)`` beyond the outermost sample at height ``z_s`` — at most
-    ``max_reach`` and never beyond the belt seen beside it; the truth may lie anywhere
-    in that band (``band/√3``). Per side, ``segments`` along it, the outer ``outer`` mm
-    of the profile (height against distance out of the side) is fitted with a line;
-    a side counts when most segments fall off steeper than ``min_slope`` there and
-    already at half that slope over the ``2·outer`` mm further in (a flat top whose
-    edge pixels are mixed falls off in its last pixels only). Walls (the
-    outermost samples one above the other) and flat tops never qualify. ``settled``
+    below it the flank is hidden. It is continued to a seam on the belt where it turns
+    vertical: near such a seam z² is linear in t, further in it falls off faster, so
+    z² over the outer ``3·outer`` mm is fitted with a quadratic (a parabola standing
+    on the belt where the samples show no curvature, an ellipse where they do) whose
+    root is the seam — at most ``max_reach`` out and never beyond the belt seen beside
+    it; the truth may lie anywhere in that band (``band/√3``). Per side, ``segments``
+    along it, the outer ``outer`` mm of the profile (height against distance out of
+    the side) is fitted with a line; a side counts when most segments fall off
+    steeper than ``min_slope`` there and already at half that slope over the
+    ``2·outer`` mm further in (a flat top whose edge pixels are mixed falls off in its
+    last pixels only). Walls (the outermost samples one above the other) and flat tops
+    never qualify. ``settled``
     (4,) bool sides are left as they are (see :func:`belt_bounded_reach`): any other
     circle is a guess this one may outreach — one running on below the belt, or one
     turning vertical high above it (through a pouch's upper flank, whose steepest
@@ -246,19 +271,16 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
     top view's density) is left where it is with the doubt of the longest
     continuation. ``points`` (n, 3) mm; ``belt_xy`` (k, 2) mm.
     """
-    reach, doubt, hidden = np.zeros(4), np.zeros(4), np.zeros(4)
+    reach, doubt, flanks = np.zeros(4), np.zeros(4), []
     local = box.local(points)
     belt = box.local(belt_xy.astype(np.float64).reshape(-1, 2))
     density = len(points) / max(box.length * box.width, 1e-9)     # samples per mm² of the top view
     for side in np.flatnonzero(~np.asarray(settled, bool)):
         t, along = side_frame(local, box, side)
-        near = t > -band
-        if np.count_nonzero(near) < 0.1 * density * band * (box.width, box.length)[side // 2]:
-            # next to no samples near this side (a pouch's steep far flank, seen only
-            # in a few stray pixels): where its seam lies is not known within a
-            # continuation's reach (a side 2.5 mm short carried no doubt)
-            doubt[side] = max_reach / np.sqrt(3.0)
-            continue
+        sparse = np.count_nonzero(t > -band) < 0.1 * density * band * (box.width, box.length)[side // 2]
+        # a segment's samples may end deeper in than the side (a stray pixel or a
+        # corner set it): its flank is continued from where its own samples end
+        near = t > -band - max_reach
         if np.count_nonzero(near) < 50:
             continue
         t, z, along = t[near].astype(np.float64), points[near, 2].astype(np.float64), along[near]
@@ -279,36 +301,75 @@ def silhouette_reach(points: np.ndarray, box: Box, settled: np.ndarray, belt_xy:
             edge = tk > last - 0.5
             if np.count_nonzero(rim) < 10 or np.ptp(tk[rim]) < 0.5 * outer:
                 continue
-            slope, z_s = _line_at(tk[rim], zk[rim], last)
             # the outermost 0.5 mm one above the other: a wall seen down, not a flank (a
-            # steep flank's own fall over that width allowed, up to 3 mm)
-            if np.ptp(zk[edge]) > 3.0 + min(0.5 * abs(slope), 3.0):
+            # steep flank's own fall over that width allowed, up to 3 mm; the 5-95 %
+            # range, as the extremes of every sample spread further the more there are)
+            spread = _spread(zk[edge], 0.05)
+            if spread > 6.0:
+                continue                                   # a wall at any slope
+            slope, z_s = _line_at(tk[rim], zk[rim], last)
+            if spread > 3.0 + min(0.5 * abs(slope), 3.0):
                 continue
             inside = (tk > last - 3 * outer) & ~rim
             if np.count_nonzero(inside) < 10 or slope >= -min_slope or z_s <= 0:
                 continue                                   # flat, or rising: an edge
             if _line_at(tk[inside], zk[inside], last)[0] >= -0.5 * min_slope:
                 continue       # flat just inside: a sharp edge's mixed pixels, not a flank
-            # z² is linear in t along such a flank: fitted so, its root (the seam) is not
-            # biased by the flank steepening across the rim, as the slope of z is
-            slope2, z2_s = _line_at(tk[rim], zk[rim] ** 2, last)
-            extent = min(z2_s / -slope2, max_reach) if slope2 < 0 and z2_s > 0 else 0.0
+            # z² as a quadratic over rim and inside: a line through z² over the rim alone
+            # reached 25-60 % too far on a pouch's flank, which falls off faster further in
+            window = rim | inside
+            z2 = _quadratic_at(tk[window] - last, zk[window] ** 2)
+            extent = min(_first_root(z2), max_reach)
             beside = (bseg == k) & (tb > last)
             if beside.any():
                 extent = min(extent, max(0.0, float(tb[beside].min()) - margin - last))
-            # the hidden flank's cross-section, ∫ z_s·√((t₀ − t)/extent) dt = ⅔·z_s·extent
-            found.append((last, extent, 2.0 / 3.0 * z_s * extent * np.ptp(along[idx])))
+            # along the samples' own span (a rounded corner ends within its segment)
+            span = (float(along[idx].min()), float(along[idx].max()))
+            found.append(SilhouetteFlank(int(side), span, float(last),
+                                         tuple(float(q) for q in z2), float(extent)))
         if len(found) * 2 > segments:
-            found = np.array(found)
-            last, extent = np.median(found[:, :2], axis=0)
+            last, extent = np.median([(f.last, f.extent) for f in found], axis=0)
             reach[side] = max(0.0, float(last + extent))
             doubt[side] = float(extent) / np.sqrt(3.0)
-            hidden[side] = float(found[:, 2].sum())
-    return reach, doubt, hidden
+            flanks.extend(found)
+        if sparse:
+            # next to no samples near this side (a pouch's steep far flank, seen only
+            # in a few stray pixels): where its seam lies is not known within a
+            # continuation's reach (a side 2.5 mm short carried no doubt)
+            doubt[side] = max(doubt[side], max_reach / np.sqrt(3.0))
+    return reach, doubt, flanks
+
+
+def _spread(z: np.ndarray, tail: float) -> float:
+    """Range of ``z`` between its ``tail`` and 1 − ``tail`` quantiles (nearest rank)."""
+    q = np.sort(z)
+    return float(q[int(round((1.0 - tail) * (len(q) - 1)))] - q[int(round(tail * (len(q) - 1)))])
+
+
+def _quadratic_at(d: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Least-squares quadratic y(d), coefficients highest first (``np.polyval``'s)."""
+    scale = max(float(np.abs(d).max()), 1e-9)       # conditioned on d / scale
+    u = d / scale
+    powers = np.stack([u * u, u, np.ones_like(u)])   # the normal equations: 3 x 3
+    coef = np.linalg.solve(powers @ powers.T, powers @ y)
+    return coef / np.array([scale ** 2, scale, 1.0])
+
+
+def _first_root(q: np.ndarray) -> float:
+    """The first root d > 0 of q₂d² + q₁d + q₀ (``q`` highest first) with q₀ > 0 and the
+    curve falling there; 0 where it does not fall, inf where it never reaches 0."""
+    q2, q1, q0 = (float(x) for x in q)
+    if q0 <= 0.0 or q1 >= 0.0:
+        return 0.0
+    disc = q1 * q1 - 4.0 * q2 * q0
+    if disc < 0.0:
+        return float("inf")
+    return 2.0 * q0 / (-q1 + np.sqrt(disc))     # the nearer root, without cancellation
 
 
 def _line_at(t: np.ndarray, z: np.ndarray, at: float) -> tuple[float, float]:
     """Slope and value at ``at`` of the least-squares line z(t)."""
-    dt = t - t.mean()
-    slope = float((dt * (z - z.mean())).sum() / max(float((dt * dt).sum()), 1e-12))
-    return slope, float(z.mean() + slope * (at - t.mean()))
+    t_mean, z_mean = float(t.mean()), float(z.mean())
+    dt = t - t_mean
+    slope = float(np.dot(dt, z - z_mean) / max(float(np.dot(dt, dt)), 1e-12))
+    return slope, z_mean + slope * (at - t_mean)

@@ -20,7 +20,7 @@ from .points import CameraPoints, camera_points
 from .segment import flat_cells, interior, largest_object, occupied_cells
 from .uncertainty import Uncertainty, box_uncertainty
 from .volume import (border_quantile, delaunay_volume, flank_correction, height_field,
-                     heightfield_volume, quadric_normals, thin_points)
+                     heightfield_volume, quadric_normals, silhouette_correction, thin_points)
 
 FORMAT = "packscan-measurement/1"
 OUTREACH_MM = 1.0   # how far a silhouette's flank must outreach a circle's to replace it
@@ -165,7 +165,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
                 disc = replace(disc, radius=float(np.sqrt(seen_area / np.pi)), spread=0.0)
             side = 2.0 * disc.radius
             box = Box(side, side, top, np.array([*disc.center, top / 2.0]), box.axes)
-            circles, flank_box, hidden_flank, flank_reach = [], box, 0.0, None
+            circles, flank_box, seen_flanks, flank_reach = [], box, [], None
             resting = np.zeros(4, bool)
             extrapolated = (disc.spread, disc.spread)   # the rim refitted: how sure it is (±)
         else:
@@ -174,7 +174,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             resting = resting_sides(circles, box)   # decided once: bounds, hollows, straddle band
             reach, doubt, settled = belt_bounded_reach(
                 curved_side_extents(circles), circles, box, belt_xy, resting)
-            seen_to, seen_doubt, hidden = silhouette_reach(points[::thin], box, settled,
+            seen_to, seen_doubt, seen_flanks = silhouette_reach(points[::max(1, thin // 4)], box, settled,
                                                            belt_xy[::max(1, len(belt_xy) // 20_000)])
             # the silhouette's flank outreaches the circle's (by more than a pixel or two:
             # where both agree, the circle's tangent stands, with its own doubt)
@@ -183,9 +183,11 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             # seen in a few stray pixels only, whose seam may lie anywhere near)
             doubt = np.where(outreach, seen_doubt, np.where(reach > 0, doubt, np.maximum(doubt, seen_doubt)))
             reach = np.where(outreach, seen_to, reach)
-            # the hidden flank's volume: the silhouette's where it outreaches, else the circles'
-            hidden_flank = float(hidden[outreach].sum())
-            circles = [c for c in circles if not outreach[c.side]]
+            # the hidden flank's volume: the silhouette's wherever it found one (its seam
+            # may lie within the box side the outline set, and the circles' band beyond the
+            # samples missed 2 % of a pouch there), else the circles'
+            found = {f.side for f in seen_flanks}
+            circles = [c for c in circles if c.side not in found]
             box = extend_box(box, reach)
             flank_reach = reach
             extrapolated = _per_dimension(doubt, flank_box, box)
@@ -198,7 +200,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         pca = pca_box(_closed_by_footprint(points[::thin], field_))
     else:
         growth = top_spread = 0.0
-        circles, flank_box, disc, hidden_flank, flank_reach = [], None, None, 0.0, None
+        circles, flank_box, disc, seen_flanks, flank_reach = [], None, None, [], None
         resting = np.zeros(4, bool)
         extrapolated = (0.0, 0.0)
         box = min_volume_box(points)
@@ -217,7 +219,9 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         seen_area = field_area
         if len(clouds) == 1:
             # the straddle band, less its part beside flanks resting on the belt (the circles')
-            edge_share = 1.0 - _resting_outline(circles, resting, flank_box) if options.flank_volume else 1.0
+            # and beside the silhouette's flanks (their profiles replace the outline there)
+            edge_share = 1.0 - _outline_share([c for c in circles if resting[c.side]] + seen_flanks,
+                                              flank_box) if options.flank_volume else 1.0
             volume += edge_share * edge_area * _outline_height(field_)
             seen_area += edge_area
         # several cameras: the outline cells' coverage is the best camera's, whose samples
@@ -225,7 +229,8 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         if disc is not None:   # the part of the disc no camera saw
             volume += max(0.0, disc.area - seen_area) * _height_beside_hidden(field_, disc)
         if options.flank_volume:
-            volume += flank_correction(field_, flank_box, circles, resting, side_reach=flank_reach) + hidden_flank
+            volume += (flank_correction(field_, flank_box, circles, resting, side_reach=flank_reach)
+                       + silhouette_correction(field_, flank_box, seen_flanks))
     else:
         centres = np.stack([c.centre for c in clouds])
         volume, info = _delaunay(points, centres[owner], field_, options)
@@ -385,10 +390,10 @@ def _fused_box(box: Box, outlines: list[np.ndarray], agree_mm: float = 3.0) -> B
                np.array([centre_xy[0], centre_xy[1], box.center[2]]), box.axes)
 
 
-def _resting_outline(circles, resting: np.ndarray, box) -> float:
-    """Fraction of ``box``'s outline along which flank circles rest on the belt
-    (``resting`` (4,) bool sides, :func:`~packscan.measure.flanks.resting_sides`)."""
-    span = sum(c.along[1] - c.along[0] for c in circles if resting[c.side])
+def _outline_share(flanks, box) -> float:
+    """Fraction of ``box``'s outline along which ``flanks`` (any with ``along`` (lo, hi)
+    mm: flank circles, silhouette flanks) run."""
+    span = sum(f.along[1] - f.along[0] for f in flanks)
     return min(1.0, span / (2.0 * (box.length + box.width)))
 
 

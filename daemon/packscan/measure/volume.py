@@ -291,13 +291,9 @@ def flank_correction(field: HeightField, box, circles, resting: np.ndarray,
     """
     if not circles:
         return 0.0
-    ys, xs = np.nonzero(field.footprint)
-    if len(xs) == 0:
+    local, height, weight = _footprint_cells(field, box)
+    if len(height) == 0:
         return 0.0
-    weight = field.cell_weights()[ys, xs]
-    height = field.height[ys, xs]
-    xy = np.stack([field.origin[0] + (xs + 0.5) * field.cell, field.origin[1] + (ys + 0.5) * field.cell], axis=1)
-    local = box.local(xy)
     cell_area = field.cell ** 2
     total = 0.0
     for c in circles:
@@ -325,3 +321,39 @@ def flank_correction(field: HeightField, box, circles, resting: np.ndarray,
             chord = np.maximum(zc + root, 0.0) - (np.maximum(zc - root, 0.0) if on_belt else 0.0)
             total += float(np.trapezoid(chord, ts)) * span
     return total
+
+
+def silhouette_correction(field: HeightField, box, flanks, inset_cells: float = 2.0) -> float:
+    """Volume a top view misses beyond flanks seen down to a silhouette, mm³ (signed).
+
+    Per :class:`~packscan.measure.flanks.SilhouetteFlank` of ``box`` (the upright box
+    they were found against), the footprint from ``inset_cells`` cells inside its
+    outermost sample outwards (there every cell is whole and measured) is replaced by
+    the flank's profile out to its seam. Beyond the samples the footprint holds only
+    the mixed outline cells and the hidden cells it joined (those between a far
+    flank's silhouette and its convex hull, at a height from around them): counted
+    again on top, the profile's volume counted that band twice.
+    """
+    if not flanks:
+        return 0.0
+    local, height, weight = _footprint_cells(field, box)
+    volume = height * weight * np.float32(field.cell ** 2)
+    inset = inset_cells * field.cell
+    total = 0.0
+    for side in {f.side for f in flanks}:
+        of_side = [f for f in flanks if f.side == side]
+        t, along = side_frame(local, box, side)
+        near = t > min(f.last for f in of_side) - inset       # the cells by this side only
+        t, along, v = t[near], along[near], volume[near]
+        for f in of_side:
+            sel = (along >= f.along[0]) & (along < f.along[1]) & (t > f.last - inset)
+            total += f.section(-inset) * (f.along[1] - f.along[0]) - float(v[sel].sum())
+    return total
+
+
+def _footprint_cells(field: HeightField, box) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The footprint's cells: centres in ``box``'s frame (n, 2) mm, heights (n,) mm and
+    coverage weights (n,)."""
+    ys, xs = np.nonzero(field.footprint)
+    xy = np.stack([field.origin[0] + (xs + 0.5) * field.cell, field.origin[1] + (ys + 0.5) * field.cell], axis=1)
+    return box.local(xy), field.height[ys, xs], field.cell_weights()[ys, xs]

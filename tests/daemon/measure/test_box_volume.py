@@ -6,10 +6,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from packscan.measure.box import Box, min_area_rectangle, min_volume_box, outline_disc, pca_box
-from packscan.measure.flanks import (FlankCircle, belt_bounded_reach, resting_sides,
-                                     silhouette_reach)
-from packscan.measure.volume import (delaunay_volume, height_field, heightfield_volume,
-                                     quadric_normals, thin_points)
+from packscan.measure.flanks import (FlankCircle, SilhouetteFlank, belt_bounded_reach,
+                                     resting_sides, silhouette_reach)
+from packscan.measure.volume import (HeightField, delaunay_volume, height_field, heightfield_volume,
+                                     quadric_normals, silhouette_correction, thin_points)
 
 RNG = np.random.default_rng(7)
 
@@ -267,8 +267,11 @@ def test_a_far_flank_seen_to_its_silhouette_is_continued_to_the_belt(shape):
         t = np.concatenate([np.linspace(-40, 0, 100), np.zeros(40)])
         z = np.concatenate([np.full(100, 40.0), np.linspace(1, 39, 40)])
     points = _side_profile(t, z)
-    reach, doubt, hidden = silhouette_reach(points, box, np.array([False, True, True, True]),
+    reach, doubt, flanks = silhouette_reach(points, box, np.array([False, True, True, True]),
                                             np.zeros((0, 2), np.float32))
+    hidden = np.zeros(4)
+    for f in flanks:
+        hidden[f.side] += f.section(0.0) * (f.along[1] - f.along[0])
     if shape == "seam":
         assert reach[0] == pytest.approx(0.0, abs=1.0)      # 8 mm beyond the last sample
         assert doubt[0] == pytest.approx(8.0 / np.sqrt(3.0), rel=0.15)
@@ -289,12 +292,51 @@ def test_a_side_seen_in_a_few_stray_samples_only_carries_the_longest_continuatio
                            np.full(20000, 40.0)])
     stray = np.column_stack([np.linspace(86, 100, 8), np.linspace(-40, 40, 8), np.full(8, 20.0)])
     points = np.concatenate([top, stray]).astype(np.float32)
-    reach, doubt, hidden = silhouette_reach(points, box, np.array([False, True, True, True]),
+    reach, doubt, flanks = silhouette_reach(points, box, np.array([False, True, True, True]),
                                             np.zeros((0, 2), np.float32))
-    assert reach[0] == 0.0 and hidden[0] == 0.0
+    assert reach[0] == 0.0 and flanks == []
     assert doubt[0] == pytest.approx(12.0 / np.sqrt(3.0))
     # the same side sampled like the rest of the top is no such side
     dense = np.column_stack([rng.uniform(80, 100, 2000), rng.uniform(-50, 50, 2000), np.full(2000, 40.0)])
     _, doubt, _ = silhouette_reach(np.concatenate([top, dense]).astype(np.float32), box,
                                    np.array([False, True, True, True]), np.zeros((0, 2), np.float32))
     assert doubt[0] == 0.0
+
+
+def test_a_flank_falling_off_faster_further_in_is_continued_to_its_seam_not_beyond():
+    """A filled pouch's flank, z = H·√(1 − (x/a)⁶), seen down to z = 20 mm: a line
+    through z² over the last 3 mm put its seam 25 % too far out; the quadratic
+    through z² over the last 9 mm finds it."""
+    a, height = 100.0, 38.0
+    x_seen = a * (1.0 - (20.0 / height) ** 2) ** (1.0 / 6.0)     # 94.7 mm: 5.3 mm short of the seam
+    x = np.concatenate([np.linspace(60.0, x_seen - 12.0, 60), np.linspace(x_seen - 12.0, x_seen, 60)])
+    z = height * np.sqrt(1.0 - (x / a) ** 6)
+    box = Box(2 * x_seen, 100.0, height, np.array([0.0, 0.0, height / 2]), np.eye(3))
+    points = _side_profile(x - x_seen, z, length=2 * x_seen)
+    reach, doubt, flanks = silhouette_reach(points, box, np.array([False, True, True, True]),
+                                            np.zeros((0, 2), np.float32))
+    assert reach[0] == pytest.approx(a - x_seen, abs=0.3)
+    # the hidden flank's cross-section, ∫ z dx from the last sample to the seam
+    xs = np.linspace(x_seen, a, 4001)
+    section = np.trapezoid(height * np.sqrt(np.maximum(1.0 - (xs / a) ** 6, 0.0)), xs)
+    assert all(f.section(0.0) == pytest.approx(section, rel=0.05) for f in flanks)
+
+
+def test_the_silhouettes_flank_replaces_what_the_footprint_holds_beyond_its_samples():
+    """Beyond a far flank's last sample the footprint may hold hidden cells it joined
+    (up to its convex hull, at a height from around them): the flank's profile
+    replaces them, it is not added on top."""
+    # side 0 of a box 200 x 100 (x = 100): z² = 50·(100 − x), seen down to x = 92
+    flank = SilhouetteFlank(0, (-50.0, 50.0), -8.0, (0.0, -50.0, 400.0), 8.0)
+    box = Box(200.0, 100.0, 40.0, np.array([0.0, 0.0, 20.0]), np.eye(3))
+    xc = np.arange(0.5, 100.0)             # cells 1 mm, x 0..100, y −50..50
+    profile = np.sqrt(np.maximum(50.0 * (100.0 - xc), 0.0))
+    seen = np.where(xc < 92.0, profile, 0.0)
+    truth = float(seen.sum() * 100 + 100 * np.trapezoid(np.sqrt(50.0 * (100.0 - np.linspace(92, 100, 801))),
+                                                        np.linspace(92, 100, 801)))
+    for joined in (0, 4):                  # hidden cells joined beyond the last sample, at 20 mm
+        height = np.where(xc < 92.0, profile, np.where(xc < 92.0 + joined, 20.0, 0.0))
+        field = HeightField(np.tile(height, (100, 1)).astype(np.float32), np.tile(height > 0, (100, 1)),
+                            1.0, np.array([0.0, -50.0]), np.ones((100, 100), np.float32))
+        total = heightfield_volume(field) + silhouette_correction(field, box, [flank])
+        assert total == pytest.approx(truth, rel=0.01)
