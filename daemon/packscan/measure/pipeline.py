@@ -19,8 +19,9 @@ from .options import MeasureOptions, check_options
 from .points import CameraPoints, camera_points
 from .segment import flat_cells, interior, largest_object, occupied_cells
 from .uncertainty import Uncertainty, box_uncertainty
-from .volume import (border_quantile, delaunay_volume, flank_correction, height_field,
-                     heightfield_volume, quadric_normals, silhouette_correction, thin_points)
+from .volume import (border_quantile, delaunay_volume, flank_correction, glare_volume,
+                     height_field, heightfield_volume, quadric_normals, silhouette_correction,
+                     thin_points)
 
 FORMAT = "packscan-measurement/1"
 OUTREACH_MM = 1.0   # how far a silhouette's flank must outreach a circle's to replace it
@@ -142,6 +143,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
     field_ = None
     if capture.belt:
         belt_xy = np.concatenate([c.belt_xy for c in clouds])
+        glare_xy = np.concatenate([c.glare_xy for c in clouds])
         field_ = height_field(points, options.heightfield_cell, areas=areas, groups=owner,
                               belt_xy=belt_xy)
         field_area = field_.area()
@@ -191,7 +193,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             box = extend_box(box, reach)
             flank_reach = reach
             extrapolated = _per_dimension(doubt, flank_box, box)
-        glare = glare_reach(np.concatenate([c.glare_xy for c in clouds]), box, belt_xy)
+        glare = glare_reach(glare_xy, box, belt_xy)
         if glare > options.max_glare_reach:
             raise PackscanError(f"{where}: cameras: the object runs into saturated pixels that may "
                                 f"hide {glare:.1f} mm more of it (at most {options.max_glare_reach:g} "
@@ -215,7 +217,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
     if method == "heightfield":
         if field_ is None:
             raise PackscanError(f"{where}: belt: false: a height-field volume needs the belt plane")
-        volume = heightfield_volume(field_)
+        volume = heightfield_volume(field_) + glare_volume(field_, glare_xy, belt_xy)
         seen_area = field_area
         if len(clouds) == 1:
             # the straddle band, less its part beside flanks resting on the belt (the circles')

@@ -357,3 +357,46 @@ def _footprint_cells(field: HeightField, box) -> tuple[np.ndarray, np.ndarray, n
     ys, xs = np.nonzero(field.footprint)
     xy = np.stack([field.origin[0] + (xs + 0.5) * field.cell, field.origin[1] + (ys + 0.5) * field.cell], axis=1)
     return box.local(xy), field.height[ys, xs], field.cell_weights()[ys, xs]
+
+
+def glare_volume(field: HeightField, glare_xy: np.ndarray, belt_xy: np.ndarray) -> float:
+    """Volume under saturated pixels beside the footprint, mm³.
+
+    A bright top close to the projector saturates the camera, on its rim too: there
+    it decodes to nothing and the footprint stops short (a tall narrow box's volume
+    came out 18 % short). ``glare_xy`` (g, 2) mm, where the surface would go on under
+    the glare (:func:`~packscan.measure.glare.glare_continuation`), joins the
+    footprint, except where the belt was seen (``belt_xy`` (k, 2) mm), at the height of
+    the nearest footprint cell; its cells on the joined outline count half (covered
+    half, on average), and the footprint's outline cells it closes in count whole.
+    The footprint itself, and the box, stay as the samples have them.
+    """
+    if len(glare_xy) == 0 or not field.footprint.any():
+        return 0.0
+    # a grid that holds the glare too: the footprint's, padded where the glare runs beyond
+    lo = np.floor((column_min(glare_xy.astype(np.float64)) - field.origin) / field.cell).astype(int) - 1
+    hi = np.floor((column_max(glare_xy.astype(np.float64)) - field.origin) / field.cell).astype(int) + 2
+    ny, nx = field.footprint.shape
+    before = np.maximum(0, -lo)                              # (x, y) cells added before
+    after = np.maximum(0, hi - np.array([nx, ny]))
+    pad = ((before[1], after[1]), (before[0], after[0]))
+    footprint = np.pad(field.footprint, pad)
+    height = np.pad(field.height, pad)
+    weight = np.pad(field.cell_weights(), pad)
+    origin = field.origin - before * field.cell
+    shape = footprint.shape
+    glare = occupied_cells(glare_xy, origin, field.cell, shape)
+    glare &= ~occupied_cells(belt_xy, origin, field.cell, shape)
+    union = cv2.morphologyEx((footprint | glare).astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+    joined = fill_holes(union) & ~footprint
+    if not joined.any():
+        return 0.0
+    ry, rx = nearest_set_cell(footprint)
+    cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+    inner = cv2.erode((footprint | joined).astype(np.uint8), cross, borderType=cv2.BORDER_CONSTANT,
+                      borderValue=0).astype(bool)
+    # the footprint's outline cells the glare now closes in count whole
+    closed_in = inner & footprint
+    gain = float((height[closed_in] * (1.0 - weight[closed_in])).sum())
+    gain += float((height[ry[joined], rx[joined]] * np.where(inner[joined], 1.0, 0.5)).sum())
+    return gain * field.cell ** 2

@@ -8,8 +8,9 @@ from scipy.spatial.transform import Rotation
 from packscan.measure.box import Box, min_area_rectangle, min_volume_box, outline_disc, pca_box
 from packscan.measure.flanks import (FlankCircle, SilhouetteFlank, belt_bounded_reach,
                                      resting_sides, silhouette_reach)
-from packscan.measure.volume import (HeightField, delaunay_volume, height_field, heightfield_volume,
-                                     quadric_normals, silhouette_correction, thin_points)
+from packscan.measure.volume import (HeightField, delaunay_volume, glare_volume, height_field,
+                                     heightfield_volume, quadric_normals, silhouette_correction,
+                                     thin_points)
 
 RNG = np.random.default_rng(7)
 
@@ -161,6 +162,25 @@ def test_a_region_seen_as_neither_object_nor_belt_inside_the_hull_joins_the_foot
     # the same gap with the belt seen in it: a notch of the object, not hidden
     seen = height_field(points, 1.0, belt_xy=np.concatenate([belt, _grid(40.5, 49.5, -20, 80)]).astype(np.float32))
     assert seen.area() == pytest.approx(90 * 60, rel=0.03)
+
+
+def test_the_surface_under_glare_on_the_rim_of_a_top_joins_its_volume():
+    """A bright top near the projector saturates along its rim: the strip decodes to
+    nothing (a tall narrow box lost 18 % of its volume so); where the surface would go
+    on under it, the glare counts — where the belt is seen, it does not."""
+    top = _grid(0, 94, 0, 60)                       # a 100 x 60 top at 50 mm, its last 6 mm saturated
+    points = np.column_stack([top, np.full(len(top), 50.0)]).astype(np.float32)
+    around = _grid(-20, 120, -20, 80)
+    belt = around[(around[:, 0] < -1) | (around[:, 0] > 101) | (around[:, 1] < -1) | (around[:, 1] > 61)]
+    belt = belt.astype(np.float32)
+    glare = _grid(94, 100, 0, 60).astype(np.float32)   # beyond the samples' grid too
+    field = height_field(points, 1.0, areas=np.full(len(points), 0.25, np.float32), belt_xy=belt)
+    assert heightfield_volume(field) == pytest.approx(94 * 60 * 50, rel=0.02)
+    total = heightfield_volume(field) + glare_volume(field, glare, belt)
+    assert total == pytest.approx(100 * 60 * 50, rel=0.01)
+    # glare where a camera saw the belt: not the object's
+    seen = np.concatenate([belt, glare])
+    assert glare_volume(field, glare, seen) == pytest.approx(0.0, abs=0.005 * 100 * 60 * 50)
 
 
 class _Overhead:
