@@ -174,6 +174,7 @@ class Disc:
     center: np.ndarray
     radius: float
     spread: float = 0.0   # mm between the estimates of the radius (rim refitted vs. enclosing)
+    arc_deg: float = 360.0  # of the rim the outline follows (in 10° bins)
 
     @property
     def area(self) -> float:
@@ -211,21 +212,22 @@ def outline_disc(outline: np.ndarray, views: np.ndarray | None = None, tolerance
     pts = np.stack([np.interp(s, run, closed[:, 0]), np.interp(s, run, closed[:, 1])], axis=1)
     on = np.hypot(*(pts - centre).T) >= radius - tolerance
     angle = np.degrees(np.arctan2(*(pts[on] - centre)[:, ::-1].T)) % 360.0
-    if len(np.unique((angle // 10).astype(int))) * 10 < min_arc_deg:
+    arc = float(len(np.unique((angle // 10).astype(int))) * 10)
+    if arc < min_arc_deg:
         return None
     if views is None:
-        return Disc(centre, float(radius))
+        return Disc(centre, float(radius), arc_deg=arc)
     out = (pts - centre) / np.maximum(np.hypot(*(pts - centre).T), 1e-9)[:, None]
     toward = np.asarray(views, float)[:, :2] - centre
     toward /= np.maximum(np.hypot(*toward.T), 1e-9)[:, None]
     facing = on & ((out @ toward.T).max(axis=1) >= np.cos(np.radians(facing_deg)))
     if np.count_nonzero(facing) < 40:
-        return Disc(centre, float(radius))
+        return Disc(centre, float(radius), arc_deg=arc)
     p = pts[facing]
     A = np.stack([p[:, 0], p[:, 1], np.ones(len(p))], axis=1)
     coef, *_ = np.linalg.lstsq(A, -(p ** 2).sum(axis=1), rcond=None)
     fitted = -coef[:2] / 2
     r2 = float(fitted @ fitted - coef[2])
     if not r2 > 0 or abs(np.sqrt(r2) - radius) > tolerance:
-        return Disc(centre, float(radius))
-    return Disc(fitted, float(np.sqrt(r2)), float(abs(np.sqrt(r2) - radius)))
+        return Disc(centre, float(radius), arc_deg=arc)
+    return Disc(fitted, float(np.sqrt(r2)), float(abs(np.sqrt(r2) - radius)), arc)

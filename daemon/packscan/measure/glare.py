@@ -7,7 +7,9 @@ footprint's holes are filled); glare on its outline is not, if the surface could
 continue under it beyond the box. :func:`glare_continuation` puts every glare pixel
 that borders the object on the plane of the object's surface beside it — where that
 surface would be, if it went on — and :func:`glare_reach` says how far beyond a box
-such continuations lie, leaving out places a camera saw as belt.
+such continuations lie, leaving out places a camera saw as belt. The surface taken
+is the highest that borders the glare: the nearer the projector, the brighter (a
+bottle's neck top saturated, bordered by its rim and by the shoulder below it).
 """
 from __future__ import annotations
 
@@ -21,23 +23,24 @@ MAX_GLARE_SAMPLES = 20_000
 
 
 def glare_continuation(obj: np.ndarray, saturated: np.ndarray, height: np.ndarray,
-                       normalised: np.ndarray, camera) -> np.ndarray:
-    """Belt-plane positions (m, 2) float32 mm where the object's surface would be under
+                       normalised: np.ndarray, camera, upper: float = 0.9) -> np.ndarray:
+    """Positions (m, 3) float32 mm (x, y, z) where the object's surface would be under
     the glare that borders it.
 
     ``obj`` (H, W) bool the object's pixels; ``saturated`` (H, W) bool; ``height``
     (H, W) float32 z mm of the object's pixels (NaN elsewhere); ``normalised`` (H, W, 2)
     the pixels' normalised undistorted coordinates; ``camera`` its pose. Each glare
     region outside the object's (hole-filled) image that touches its outline is put on
-    the plane z = mean height of the object pixels it touches (at most
-    :data:`MAX_GLARE_SAMPLES` pixels, evenly thinned).
+    the plane z = the ``upper`` quantile of the heights of the object pixels it touches
+    (at most :data:`MAX_GLARE_SAMPLES` pixels, evenly thinned).
     """
+    none = np.zeros((0, 3), np.float32)
     if not obj.any() or not saturated.any():
-        return np.zeros((0, 2), np.float32)
+        return none
     solid = fill_holes(obj).astype(np.uint8)
     glare = (saturated & ~solid.astype(bool)).astype(np.uint8)
     if not glare.any():
-        return np.zeros((0, 2), np.float32)
+        return none
     count, labels = cv2.connectedComponents(glare, connectivity=8)
     cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
     outline = solid.astype(bool) & ~cv2.erode(solid, cross, borderType=cv2.BORDER_CONSTANT,
@@ -46,11 +49,13 @@ def glare_continuation(obj: np.ndarray, saturated: np.ndarray, height: np.ndarra
     touching = cv2.dilate(labels.astype(np.float32), cross).astype(np.int32)
     contact = outline & (touching > 0) & np.isfinite(height)
     if not contact.any():
-        return np.zeros((0, 2), np.float32)
-    which = touching[contact]
-    total = np.bincount(which, weights=height[contact], minlength=count)
+        return none
+    which, touched = touching[contact], height[contact]
+    order = np.lexsort((touched, which))                 # by region, then height
     hits = np.bincount(which, minlength=count)
-    plane = np.where(hits > 0, total / np.maximum(hits, 1), np.nan)
+    start = np.concatenate([[0], np.cumsum(hits)[:-1]])
+    pick = start + np.floor(upper * np.maximum(hits - 1, 0)).astype(np.int64)
+    plane = np.where(hits > 0, touched[order][np.minimum(pick, len(order) - 1)], np.nan)
     ys, xs = np.nonzero(labels > 0)
     z = plane[labels[ys, xs]]
     ys, xs, z = ys[np.isfinite(z)], xs[np.isfinite(z)], z[np.isfinite(z)]
@@ -59,17 +64,18 @@ def glare_continuation(obj: np.ndarray, saturated: np.ndarray, height: np.ndarra
     centre, directions = camera_rays(camera, normalised, xs, ys)
     d = directions.astype(np.float64)
     s = (z - centre[2]) / np.where(np.abs(d[:, 2]) > 1e-9, d[:, 2], np.nan)
-    xy = centre[:2] + s[:, None] * d[:, :2]
-    return xy[np.all(np.isfinite(xy), axis=1)].astype(np.float32)
+    xyz = np.column_stack([centre[:2] + s[:, None] * d[:, :2], z])
+    return xyz[np.all(np.isfinite(xyz), axis=1)].astype(np.float32)
 
 
-def glare_reach(glare_xy: np.ndarray, box, belt_xy: np.ndarray, cell: float = 2.0) -> float:
-    """How far (mm) the surface under the glare could reach beyond the upright ``box``'s
-    sides, not counting glare positions in a ``cell`` mm cell where a camera saw the
-    belt (``belt_xy`` (k, 2) mm). 0 when it stays inside."""
-    if len(glare_xy) == 0:
+def glare_reach(glare: np.ndarray, box, belt_xy: np.ndarray, cell: float = 2.0) -> float:
+    """How far (mm) the surface under the glare (positions (g, ≥2) mm, from
+    :func:`glare_continuation`) could reach beyond the upright ``box``'s sides, not
+    counting glare positions in a ``cell`` mm cell where a camera saw the belt
+    (``belt_xy`` (k, 2) mm). 0 when it stays inside."""
+    if len(glare) == 0:
         return 0.0
-    xy = glare_xy.astype(np.float64)
+    xy = glare[:, :2].astype(np.float64)
     if len(belt_xy):
         origin = column_min(xy) - cell
         shape = tuple(int(n) for n in np.floor((column_max(xy) - origin) / cell)[::-1] + 2)

@@ -19,9 +19,9 @@ from .options import MeasureOptions, check_options
 from .points import CameraPoints, camera_points
 from .segment import flat_cells, interior, largest_object, occupied_cells
 from .uncertainty import Uncertainty, box_uncertainty
-from .volume import (border_quantile, delaunay_volume, flank_correction, glare_volume,
-                     height_field, heightfield_volume, quadric_normals, silhouette_correction,
-                     thin_points)
+from .volume import (border_quantile, delaunay_volume, flank_correction, gap_correction,
+                     glare_volume, height_field, heightfield_volume, quadric_normals,
+                     silhouette_correction, thin_points)
 
 FORMAT = "packscan-measurement/1"
 OUTREACH_MM = 1.0   # how far a silhouette's flank must outreach a circle's to replace it
@@ -143,7 +143,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
     field_ = None
     if capture.belt:
         belt_xy = np.concatenate([c.belt_xy for c in clouds])
-        glare_xy = np.concatenate([c.glare_xy for c in clouds])
+        glare = np.concatenate([c.glare for c in clouds])
         field_ = height_field(points, options.heightfield_cell, areas=areas, groups=owner,
                               belt_xy=belt_xy)
         field_area = field_.area()
@@ -162,8 +162,10 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         thin = max(1, len(points) // 20_000)   # enough samples per side segment, and for the seed's box
         if disc is not None:   # round: the disc's square, whatever the cameras missed of the rim
             seen_area = field_area + edge_area
-            if len(clouds) == 1 and seen_area >= 0.98 * disc.area:
-                # the whole disc was sampled: its unbiased area sets the radius
+            if len(clouds) == 1 and disc.arc_deg >= 360.0:
+                # the whole disc was sampled: its unbiased area sets the radius (the hull of
+                # a whole rim's samples lies outside it by their noise: a 45 mm tin's
+                # circle was 0.33 mm too large, 3 % of its area, and failed the first test)
                 disc = replace(disc, radius=float(np.sqrt(seen_area / np.pi)), spread=0.0)
             side = 2.0 * disc.radius
             box = Box(side, side, top, np.array([*disc.center, top / 2.0]), box.axes)
@@ -193,10 +195,10 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             box = extend_box(box, reach)
             flank_reach = reach
             extrapolated = _per_dimension(doubt, flank_box, box)
-        glare = glare_reach(glare_xy, box, belt_xy)
-        if glare > options.max_glare_reach:
+        glare_beyond = glare_reach(glare, box, belt_xy)
+        if glare_beyond > options.max_glare_reach:
             raise PackscanError(f"{where}: cameras: the object runs into saturated pixels that may "
-                                f"hide {glare:.1f} mm more of it (at most {options.max_glare_reach:g} "
+                                f"hide {glare_beyond:.1f} mm more of it (at most {options.max_glare_reach:g} "
                                 f"mm): lower the exposure or the projector's brightness")
         # the seed's box is reported beside the minimal one
         pca = pca_box(_closed_by_footprint(points[::thin], field_))
@@ -217,7 +219,7 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
     if method == "heightfield":
         if field_ is None:
             raise PackscanError(f"{where}: belt: false: a height-field volume needs the belt plane")
-        volume = heightfield_volume(field_) + glare_volume(field_, glare_xy, belt_xy)
+        volume = heightfield_volume(field_) + glare_volume(field_, glare, belt_xy) + gap_correction(field_)
         seen_area = field_area
         if len(clouds) == 1:
             # the straddle band, less its part beside flanks resting on the belt (the circles')

@@ -42,8 +42,8 @@ class CameraPoints:
     edge_area: float = 0.0
     clipped: str = ""  # the image borders the object's samples touch ("left", "top", ...)
     belt_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.float32))
-    glare_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.float32))
-    """(g, 2) float32 mm: where the object would go on under saturated pixels bordering it."""
+    glare: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    """(g, 3) float32 mm: where the object would go on under saturated pixels bordering it."""
 
     @classmethod
     def empty(cls, name: str, centre: np.ndarray) -> "CameraPoints":
@@ -53,7 +53,7 @@ class CameraPoints:
     def subset(self, keep: np.ndarray) -> "CameraPoints":
         return CameraPoints(self.name, self.points[keep], self.pixels[keep], self.centre,
                             self.noise_mm, self.pixel_mm, self.area[keep], self.decode_ms,
-                            self.edge_area, self.clipped, self.belt_xy, self.glare_xy)
+                            self.edge_area, self.clipped, self.belt_xy, self.glare)
 
 
 def _triangulate(dec: dict[str, AxisDecode], valid: np.ndarray, x0: int, y0: int, step: int,
@@ -275,7 +275,7 @@ def camera_points(images: np.ndarray, patterns: list[Pattern], camera: Camera,
                        ).reshape(-1).take(kept)
     edge_area = 0.0
     belt_xy = np.zeros((0, 2), np.float32)
-    glare_xy = np.zeros((0, 2), np.float32)
+    glare = np.zeros((0, 3), np.float32)
     if belt:
         on = consistent & (np.abs(pts[:, 2]) <= min(options.belt_seen, options.belt_threshold))
         belt_xy = pts[on, :2].astype(np.float32)
@@ -285,7 +285,7 @@ def camera_points(images: np.ndarray, patterns: list[Pattern], camera: Camera,
             edge_area = straddle_area(usable, on_belt, float(np.median(area[::7])))
         height_img = image(pts[keep, 2].astype(np.float32), kept, np.nan)
         saturated = np.logical_or.reduce([d.saturated for d in dec.values()])  # from the decode
-        glare_xy = glare_continuation(usable, saturated, height_img, normalised, camera)
+        glare = glare_continuation(usable, saturated, height_img, normalised, camera)
     noise = depth_noise(np.where(depth_img > 0, depth_img, np.nan))
     f = float(np.asarray(camera.K)[0, 0])
     pixel_mm = float(np.median(depth[keep][::7])) / f if keep.any() else 0.0
@@ -293,7 +293,7 @@ def camera_points(images: np.ndarray, patterns: list[Pattern], camera: Camera,
     return CameraPoints(camera.name, pts[keep], pixels, camera.centre_world(), noise,
                         pixel_mm, area, decode_ms, edge_area,
                         touched_borders(pixels, (width, height)) if belt else "", belt_xy,
-                        glare_xy)
+                        glare)
 
 
 def touched_borders(pixels: np.ndarray, size: tuple[int, int], margin: int = 2) -> str:

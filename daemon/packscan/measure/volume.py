@@ -10,7 +10,8 @@ from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from .flanks import side_frame
 from .geometry import column_max, column_mean, column_min
-from .segment import fill_holes, footprint_indices, nearest_set_cell, occupied_cells
+from .segment import (fill_holes, flat_cells, footprint_indices, interior, nearest_set_cell,
+                      occupied_cells)
 
 
 @dataclass(frozen=True)
@@ -23,6 +24,7 @@ class HeightField:
     cell: float
     origin: np.ndarray
     coverage: np.ndarray | None = None  # float32 (ny, nx) sampled area per cell, mm²
+    under: np.ndarray | None = None     # float32 (ny, nx) mm: a surface seen below a gap, else NaN
 
     def cell_weights(self) -> np.ndarray:
         """Fraction (ny, nx) of each cell inside the object: 1 inside the footprint,
@@ -76,6 +78,10 @@ def height_field(points: np.ndarray, cell: float, max_cells: int = 1_000_000,
         highest = np.full(nx * ny, -np.inf, dtype=z.dtype)
         np.maximum.at(highest, flat, z)
         upper = z >= highest[flat] - np.asarray(layer_mm, dtype=z.dtype)
+        # the top of what is seen under the upper surface (the lid under a handle)
+        lower_top = np.full(nx * ny, -np.inf, dtype=z.dtype)
+        np.maximum.at(lower_top, flat[~upper], z[~upper])
+        lower_count = np.bincount(flat[~upper], minlength=nx * ny)
         flat, z = flat[upper], z[upper]
         areas = None if areas is None else areas[upper]
         groups = None if groups is None else groups[upper]
@@ -97,6 +103,15 @@ def height_field(points: np.ndarray, cell: float, max_cells: int = 1_000_000,
     if hidden is not None and hidden.any():
         _fill_hidden(height, hidden, measured)
     height[~footprint] = 0.0
+    under = None
+    if layer_mm is not None:
+        # a gap: several samples well below the upper surface, away from the outline
+        # (where a wall is seen below its edge)
+        lower_top, lower_count = lower_top.reshape(ny, nx), lower_count.reshape(ny, nx)
+        gap = (interior(footprint, 5) & (lower_count >= MIN_GAP_SAMPLES)
+               & (height - lower_top >= MIN_GAP_MM))
+        if gap.any():
+            under = np.where(gap, lower_top, np.float32(np.nan)).astype(np.float32)
     coverage = None
     if areas is not None:
         groups = np.zeros(len(flat), np.int32) if groups is None else groups
@@ -105,7 +120,7 @@ def height_field(points: np.ndarray, cell: float, max_cells: int = 1_000_000,
             sel = groups == g
             coverage = np.maximum(coverage, np.bincount(flat[sel], weights=areas[sel], minlength=nx * ny))
         coverage = coverage.reshape(ny, nx).astype(np.float32)
-    return HeightField(height, footprint, float(cell), origin, coverage)
+    return HeightField(height, footprint, float(cell), origin, coverage, under)
 
 
 def border_quantile(height: np.ndarray, region: np.ndarray, known: np.ndarray,
@@ -142,6 +157,34 @@ def _hidden_in_hull(footprint: np.ndarray, belt_xy: np.ndarray, origin: np.ndarr
                       np.ones((3, 3), np.uint8))
     hidden = (inside.astype(bool) & ~footprint & ~belt.astype(bool)).astype(np.uint8)
     return cv2.morphologyEx(hidden, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
+
+
+MIN_GAP_SAMPLES, MIN_GAP_MM = 3, 10.0
+
+
+def gap_correction(field: HeightField) -> float:
+    """Volume a height field overcounts under thin parts standing clear of the surface
+    below them, mm³ (≤ 0).
+
+    A height field fills every column down to the belt; under a handle's arch the
+    camera sees the lid through the gap (:attr:`HeightField.under`), so the column
+    there is the lid's and the handle's own thickness only. Each connected region of
+    such cells is taken as a round bar as thick as it is wide (``w``, twice its
+    largest distance to its edge): its columns are the surface under it plus π/4·w,
+    the bar's mean thickness across its width (a handle box came out 1.5 % large
+    without this).
+    """
+    if field.under is None:
+        return 0.0
+    gap = np.isfinite(field.under)
+    count, labels = cv2.connectedComponents(gap.astype(np.uint8), connectivity=8)
+    depth = cv2.distanceTransform(np.pad(gap, 1).astype(np.uint8), cv2.DIST_L2, 5)[1:-1, 1:-1]
+    widest = np.zeros(count)
+    np.maximum.at(widest, labels[gap], depth[gap])
+    width = np.maximum(2.0 * widest - 1.0, 1.0) * field.cell          # (count,) mm
+    column = field.under[gap] + np.pi / 4.0 * width[labels[gap]]
+    lost = np.maximum(field.height[gap] - column, 0.0) * field.cell_weights()[gap]
+    return -float(lost.sum() * field.cell ** 2)
 
 
 def heightfield_volume(field: HeightField) -> float:
@@ -359,44 +402,55 @@ def _footprint_cells(field: HeightField, box) -> tuple[np.ndarray, np.ndarray, n
     return box.local(xy), field.height[ys, xs], field.cell_weights()[ys, xs]
 
 
-def glare_volume(field: HeightField, glare_xy: np.ndarray, belt_xy: np.ndarray) -> float:
-    """Volume under saturated pixels beside the footprint, mm³.
+def glare_volume(field: HeightField, glare: np.ndarray, belt_xy: np.ndarray) -> float:
+    """Volume under saturated pixels beside the footprint, mm³ (signed).
 
-    A bright top close to the projector saturates the camera, on its rim too: there
-    it decodes to nothing and the footprint stops short (a tall narrow box's volume
-    came out 18 % short). ``glare_xy`` (g, 2) mm, where the surface would go on under
-    the glare (:func:`~packscan.measure.glare.glare_continuation`), joins the
-    footprint, except where the belt was seen (``belt_xy`` (k, 2) mm), at the height of
-    the nearest footprint cell; its cells on the joined outline count half (covered
-    half, on average), and the footprint's outline cells it closes in count whole.
-    The footprint itself, and the box, stay as the samples have them.
+    A bright surface close to the projector saturates the camera: there it decodes
+    to nothing. On a top's rim the footprint stops short (a tall narrow box's volume
+    came out 18 % short); on a bottle's neck top the footprint closes over it but fills
+    it from the shoulder around (4 % short). ``glare`` (g, 3) mm, where the surface
+    would go on under the glare (:func:`~packscan.measure.glare.glare_continuation`),
+    except where the belt was seen (``belt_xy`` (k, 2) mm): its cells outside the
+    footprint join it, the footprint's cells without samples take its height, and the
+    footprint's outline cells it closes in count whole; joined cells on the new
+    outline count half (covered half, on average). The footprint itself, and the box,
+    stay as the samples have them.
     """
-    if len(glare_xy) == 0 or not field.footprint.any():
+    if len(glare) == 0 or not field.footprint.any():
         return 0.0
+    xy = glare[:, :2].astype(np.float64)
     # a grid that holds the glare too: the footprint's, padded where the glare runs beyond
-    lo = np.floor((column_min(glare_xy.astype(np.float64)) - field.origin) / field.cell).astype(int) - 1
-    hi = np.floor((column_max(glare_xy.astype(np.float64)) - field.origin) / field.cell).astype(int) + 2
+    lo = np.floor((column_min(xy) - field.origin) / field.cell).astype(int) - 1
+    hi = np.floor((column_max(xy) - field.origin) / field.cell).astype(int) + 2
     ny, nx = field.footprint.shape
     before = np.maximum(0, -lo)                              # (x, y) cells added before
     after = np.maximum(0, hi - np.array([nx, ny]))
     pad = ((before[1], after[1]), (before[0], after[0]))
     footprint = np.pad(field.footprint, pad)
-    height = np.pad(field.height, pad)
+    height = np.pad(field.height, pad).astype(np.float64)
     weight = np.pad(field.cell_weights(), pad)
+    measured = footprint if field.coverage is None else np.pad(field.coverage > 0, pad)
     origin = field.origin - before * field.cell
     shape = footprint.shape
-    glare = occupied_cells(glare_xy, origin, field.cell, shape)
-    glare &= ~occupied_cells(belt_xy, origin, field.cell, shape)
-    union = cv2.morphologyEx((footprint | glare).astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+    flat = flat_cells(xy, origin, field.cell, shape)
+    level = np.full(shape[0] * shape[1], -np.inf)
+    np.maximum.at(level, flat[flat >= 0], glare[flat >= 0, 2].astype(np.float64))
+    level = level.reshape(shape)
+    under = np.isfinite(level) & ~occupied_cells(belt_xy, origin, field.cell, shape) & ~measured
+    union = cv2.morphologyEx((footprint | under).astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
     joined = fill_holes(union) & ~footprint
-    if not joined.any():
+    refill = under & footprint               # filled from around, seen under the glare
+    if not joined.any() and not refill.any():
         return 0.0
-    ry, rx = nearest_set_cell(footprint)
+    # the glare's own height where it has one, else the nearest such cell or sample's
+    known = measured | under
+    surface = np.where(under, level, height)
+    ry, rx = nearest_set_cell(known)
     cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
     inner = cv2.erode((footprint | joined).astype(np.uint8), cross, borderType=cv2.BORDER_CONSTANT,
                       borderValue=0).astype(bool)
-    # the footprint's outline cells the glare now closes in count whole
-    closed_in = inner & footprint
-    gain = float((height[closed_in] * (1.0 - weight[closed_in])).sum())
-    gain += float((height[ry[joined], rx[joined]] * np.where(inner[joined], 1.0, 0.5)).sum())
+    # the footprint's cells: outline cells the glare now closes in count whole
+    new_weight = np.where(inner, np.float32(1.0), weight)
+    gain = float((surface[footprint] * new_weight[footprint] - height[footprint] * weight[footprint]).sum())
+    gain += float((surface[ry[joined], rx[joined]] * np.where(inner[joined], 1.0, 0.5)).sum())
     return gain * field.cell ** 2

@@ -8,9 +8,9 @@ from scipy.spatial.transform import Rotation
 from packscan.measure.box import Box, min_area_rectangle, min_volume_box, outline_disc, pca_box
 from packscan.measure.flanks import (FlankCircle, SilhouetteFlank, belt_bounded_reach,
                                      resting_sides, silhouette_reach)
-from packscan.measure.volume import (HeightField, delaunay_volume, glare_volume, height_field,
-                                     heightfield_volume, quadric_normals, silhouette_correction,
-                                     thin_points)
+from packscan.measure.volume import (HeightField, delaunay_volume, gap_correction, glare_volume,
+                                     height_field, heightfield_volume, quadric_normals,
+                                     silhouette_correction, thin_points)
 
 RNG = np.random.default_rng(7)
 
@@ -131,6 +131,9 @@ def test_outline_disc_restores_a_rim_seen_in_part():
     assert disc is not None
     assert disc.radius == pytest.approx(35.0, abs=0.15)
     assert np.allclose(disc.center, [30.0, -20.0], atol=0.2)
+    assert disc.arc_deg < 360.0                 # the far rim was not seen: no whole rim
+    whole = outline_disc(_ring(35.0, 0.0, 360.0), views=np.array([[-400.0, 0.0]]))
+    assert whole.arc_deg == 360.0               # its unbiased area may set the radius
 
 
 @pytest.mark.parametrize("outline", [
@@ -173,14 +176,58 @@ def test_the_surface_under_glare_on_the_rim_of_a_top_joins_its_volume():
     around = _grid(-20, 120, -20, 80)
     belt = around[(around[:, 0] < -1) | (around[:, 0] > 101) | (around[:, 1] < -1) | (around[:, 1] > 61)]
     belt = belt.astype(np.float32)
-    glare = _grid(94, 100, 0, 60).astype(np.float32)   # beyond the samples' grid too
+    glare = _grid(94, 100, 0, 60)                   # beyond the samples' grid too
+    glare = np.column_stack([glare, np.full(len(glare), 50.0)]).astype(np.float32)
     field = height_field(points, 1.0, areas=np.full(len(points), 0.25, np.float32), belt_xy=belt)
     assert heightfield_volume(field) == pytest.approx(94 * 60 * 50, rel=0.02)
     total = heightfield_volume(field) + glare_volume(field, glare, belt)
     assert total == pytest.approx(100 * 60 * 50, rel=0.01)
     # glare where a camera saw the belt: not the object's
-    seen = np.concatenate([belt, glare])
+    seen = np.concatenate([belt, glare[:, :2]])
     assert glare_volume(field, glare, seen) == pytest.approx(0.0, abs=0.005 * 100 * 60 * 50)
+
+
+def test_glare_inside_a_closed_footprint_sets_the_height_of_its_unsampled_cells():
+    """A bottle's neck top saturates: the footprint closes over it, but from the
+    shoulder around it the fill came out 67 mm low (4 % of the bottle)."""
+    height = np.full((60, 100), 50.0, np.float32)
+    coverage = np.ones((60, 100), np.float32)
+    height[20:40, 40:60], coverage[20:40, 40:60] = 30.0, 0.0   # unsampled, filled low
+    field = HeightField(height, np.ones((60, 100), bool), 1.0, np.array([0.0, 0.0]), coverage)
+    neck = _grid(40, 60, 20, 40)
+    glare = np.column_stack([neck, np.full(len(neck), 80.0)]).astype(np.float32)
+    assert glare_volume(field, glare, np.zeros((0, 2), np.float32)) == pytest.approx(20 * 20 * 50, rel=0.01)
+
+
+def test_glare_takes_the_height_of_the_highest_surface_it_borders():
+    from packscan.measure.glare import glare_continuation
+
+    normalised = _overhead_view()
+    obj = np.zeros((60, 80), bool)
+    obj[10:50, 10:60] = True
+    height = np.where(obj, np.float32(60.0), np.float32(np.nan))   # a shoulder at 60 mm
+    height[20:28, 50:60] = 100.0                    # the neck's rim at 100 mm, along part of the glare
+    glare = np.zeros_like(obj)
+    glare[20:40, 60:66] = True
+    xyz = glare_continuation(obj, glare, height, normalised, _Overhead())
+    assert np.all(xyz[:, 2] == 100.0)
+
+
+def test_a_handle_clear_of_the_lid_counts_its_own_thickness_not_the_gap_under_it():
+    """The lid seen under a handle's bar (by an oblique camera): the columns there are
+    the lid's and a round bar as thick as it is wide, not solid up to the bar."""
+    lid = _grid(0, 100, 0, 60)
+    bar = _grid(20, 80, 27, 33)                     # a bar 6 mm wide, 40 mm above the lid
+    points = np.concatenate([np.column_stack([lid, np.full(len(lid), 50.0)]),
+                             np.column_stack([bar, np.full(len(bar), 90.0)])]).astype(np.float32)
+    field = height_field(points, 1.0, areas=np.full(len(points), 0.25, np.float32))
+    assert heightfield_volume(field) == pytest.approx(100 * 60 * 50 + 60 * 6 * 40, rel=0.01)
+    total = heightfield_volume(field) + gap_correction(field)
+    assert total == pytest.approx(100 * 60 * 50 + 60 * np.pi / 4 * 6 ** 2, rel=0.005)
+    # the same bar with nothing seen under it: solid, as far as anyone can tell
+    solid = points[~((points[:, 2] == 50.0) & (np.abs(points[:, 1] - 30.0) < 3.0) & (points[:, 0] >= 20)
+                     & (points[:, 0] < 80))]
+    assert gap_correction(height_field(solid, 1.0, areas=np.full(len(solid), 0.25, np.float32))) == 0.0
 
 
 class _Overhead:
@@ -211,8 +258,9 @@ def test_glare_inside_the_object_is_harmless_glare_at_its_edge_continues_its_sur
     assert len(glare_continuation(obj & ~glint, glint, height, normalised, _Overhead())) == 0
     glare = np.zeros_like(obj)
     glare[10:50, 60:70] = True                      # the top runs on into the glare
-    xy = glare_continuation(obj, glare, height, normalised, _Overhead())
-    assert len(xy) == 400
+    xyz = glare_continuation(obj, glare, height, normalised, _Overhead())
+    assert len(xyz) == 400 and np.all(xyz[:, 2] == 100.0)
+    xy = xyz[:, :2]
     # seen from 1000 mm, a pixel at the 100 mm top covers 0.9 mm: the glare reaches 0.9·69
     assert xy[:, 0].max() == pytest.approx(0.9 * 69, abs=0.01)
     box = Box(0.9 * 50, 0.9 * 40, 100.0, np.array([0.9 * 34.5, -0.9 * 29.5, 50.0]), np.eye(3))
