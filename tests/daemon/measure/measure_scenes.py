@@ -53,6 +53,27 @@ SCENES = {
     "box_tall_wall": lambda: Scene("box_tall_wall", (Placement(
         product("box", length=169.99, width=113.80, height=168.57), -177.50, 42.17, 75.67,
         1302086933),)),
+    # a tall narrow box whose bright top saturates along its rim and in stripes: the
+    # footprint stopped short of the glare (volume 18 % short with one camera)
+    "box_tall_narrow_glare": lambda: Scene("box_tall_narrow_glare", (Placement(
+        product("box", length=117.33, width=32.96, height=270.32), 49.06, 58.43, 41.97,
+        1966322174),)),
+    # a slim tin: the hull of its whole rim's samples lies outside the rim by their noise
+    # (a fitted circle 0.33 mm large, +3 % of its volume)
+    "tin_slim": lambda: Scene("tin_slim", (Placement(
+        product("cylinder", diameter=44.94, height=218.79), -48.73, -64.14, 0.93, 380224387),)),
+    # a tall bottle whose neck top saturates: filled from the shoulder around, 4 % short
+    "bottle_neck_glare": lambda: Scene("bottle_neck_glare", (Placement(
+        product("bottle", diameter=101.5, height=257.13), -100.66, 53.34, 64.47, 475803884),)),
+    # a wide pouch whose far flanks are seen down to z = 20 mm: a line through z² put
+    # their seams 3 mm too far out (volume +2.3 %)
+    "pouch_wide": lambda: Scene("pouch_wide", (Placement(
+        product("pouch", length=186.82, width=205.47, height=37.96), -165.41, 69.11, -6.09,
+        752587133),)),
+    # a low box with a handle the camera sees the lid under (+1.0 % counted solid)
+    "handle_box_low": lambda: Scene("handle_box_low", (Placement(
+        product("handle_box", length=183.45, width=134.23, height=66.1, handle_span=95.7,
+                handle_diameter=6.12), 78.15, -19.71, -51.29, 826391149),)),
 }
 
 

@@ -219,3 +219,39 @@ def test_a_tall_pouch_whose_flank_circles_turn_vertical_high_up_carries_its_doub
         assert abs(box[key] - truth["box"][key]) <= unc[key]
     # the hidden flanks' volume, continued as z² ∝ (seam − t), is counted (-11 % else)
     assert m.volume == pytest.approx(truth["volume"], rel=0.02)
+
+
+@pytest.mark.parametrize("cameras", [1, 2])
+def test_a_bright_tops_saturated_rim_is_part_of_its_volume(cameras):
+    """A tall narrow box's top saturates along its rim: the surface under the glare
+    counts (18 % short with one camera, 7 % with two, else). One camera still misses
+    its mixed rim cells next to the glare: 2 % there, short of the 1 % figure."""
+    m, truth, box = _measured("box_tall_narrow_glare", cameras)
+    _assert_sides_within(box, truth["box"], 1.0)
+    assert m.volume == pytest.approx(truth["volume"], rel=0.025 if cameras == 1 else 0.01)
+
+
+def test_a_slim_tin_seen_all_round_takes_its_radius_from_its_area():
+    m, truth, box = _measured("tin_slim")
+    _assert_sides_within(box, truth["box"], 0.3)
+    assert m.volume == pytest.approx(truth["volume"], rel=0.01)
+
+
+def test_a_bottles_saturated_neck_top_keeps_its_height():
+    m, truth, box = _measured("bottle_neck_glare")
+    _assert_sides_within(box, truth["box"], 0.5)
+    assert m.volume == pytest.approx(truth["volume"], rel=0.02)
+
+
+def test_a_wide_pouchs_far_flanks_end_at_their_seams():
+    m, truth, box = _measured("pouch_wide")
+    assert m.volume == pytest.approx(truth["volume"], rel=0.01)
+    for key in ("length", "width"):
+        assert abs(box[key] - truth["box"][key]) <= m.uncertainty.to_json()[key]
+
+
+@pytest.mark.parametrize("cameras", [1, 2])
+def test_the_gap_under_a_handle_is_not_counted(cameras):
+    m, truth, box = _measured("handle_box_low", cameras)
+    _assert_sides_within(box, truth["box"], 1.0)
+    assert m.volume == pytest.approx(truth["volume"], rel=0.01)
