@@ -73,8 +73,13 @@ def glare_reach(glare: np.ndarray, box, belt_xy: np.ndarray, cell: float = 2.0) 
     :func:`glare_continuation`) could reach beyond the upright ``box``'s sides, not
     counting glare positions in a ``cell`` mm cell where a camera saw the belt
     (``belt_xy`` (k, 2) mm). 0 when it stays inside."""
+    return float(glare_reach_per_axis(glare, box, belt_xy, cell).max())
+
+
+def glare_reach_per_axis(glare: np.ndarray, box, belt_xy: np.ndarray, cell: float = 2.0) -> np.ndarray:
+    """:func:`glare_reach` beyond the length's sides and beyond the width's, (2,) mm."""
     if len(glare) == 0:
-        return 0.0
+        return np.zeros(2)
     xy = glare[:, :2].astype(np.float64)
     if len(belt_xy):
         origin = column_min(xy) - cell
@@ -82,8 +87,8 @@ def glare_reach(glare: np.ndarray, box, belt_xy: np.ndarray, cell: float = 2.0) 
         belt = occupied_cells(belt_xy.astype(np.float64), origin, cell, shape)
         xy = xy[~belt.reshape(-1)[flat_cells(xy, origin, cell, shape)]]
         if len(xy) == 0:
-            return 0.0
+            return np.zeros(2)
     local = box.local(xy)
     half = np.array([box.length, box.width]) / 2.0
-    return float(max(0.0, (np.abs(local) - half).max()))
+    return np.maximum(0.0, (np.abs(local) - half).max(axis=0))
 

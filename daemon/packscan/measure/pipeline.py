@@ -14,7 +14,7 @@ from .flanks import (belt_bounded_reach, curved_side_extents, extend_box, flank_
                      resting_sides, silhouette_reach)
 from .decode import decode_camera
 from .geometry import undistort_lut
-from .glare import glare_reach
+from .glare import glare_reach_per_axis
 from .options import MeasureOptions, check_options
 from .points import CameraPoints, camera_points
 from .segment import flat_cells, interior, largest_object, occupied_cells
@@ -195,11 +195,15 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             box = extend_box(box, reach)
             flank_reach = reach
             extrapolated = _per_dimension(doubt, flank_box, box)
-        glare_beyond = glare_reach(glare, box, belt_xy)
+        beyond = glare_reach_per_axis(glare, box, belt_xy)
+        glare_beyond = float(beyond.max())
         if glare_beyond > options.max_glare_reach:
             raise PackscanError(f"{where}: cameras: the object runs into saturated pixels that may "
                                 f"hide {glare_beyond:.1f} mm more of it (at most {options.max_glare_reach:g} "
                                 f"mm): lower the exposure or the projector's brightness")
+        # where the surface may go on under the glare, anywhere up to that far: its doubt
+        # (a narrow box's width, 0.7 mm short beside a saturated rim, was not covered)
+        extrapolated = tuple(float(np.hypot(e, b / np.sqrt(3.0))) for e, b in zip(extrapolated, beyond))
         # the seed's box is reported beside the minimal one
         pca = pca_box(_closed_by_footprint(points[::thin], field_))
     else:

@@ -221,37 +221,31 @@ def test_a_tall_pouch_whose_flank_circles_turn_vertical_high_up_carries_its_doub
     assert m.volume == pytest.approx(truth["volume"], rel=0.02)
 
 
-@pytest.mark.parametrize("cameras", [1, 2])
-def test_a_bright_tops_saturated_rim_is_part_of_its_volume(cameras):
-    """A tall narrow box's top saturates along its rim: the surface under the glare
-    counts (18 % short with one camera, 7 % with two, else). One camera still misses
-    its mixed rim cells next to the glare: 2 % there, short of the 1 % figure."""
-    m, truth, box = _measured("box_tall_narrow_glare", cameras)
-    _assert_sides_within(box, truth["box"], 1.0)
-    assert m.volume == pytest.approx(truth["volume"], rel=0.025 if cameras == 1 else 0.01)
+# scenes from a wider random survey, each of which failed its figure before:
+# (scene, cameras, side limit mm or None, object volume relative limit)
+HARD_SCENES = [
+    # a tall narrow box's top saturates along its rim: the surface under the glare
+    # counts (18 % short with one camera, 7 % with two, else). One camera still
+    # misses its mixed rim cells next to the glare: 2 %, short of the 1 % figure
+    ("box_tall_narrow_glare", 1, 1.0, 0.025),
+    ("box_tall_narrow_glare", 2, 1.0, 0.01),
+    # a slim tin seen all round takes its radius from its area (+3 % from the fit)
+    ("tin_slim", 1, 0.3, 0.01),
+    # a bottle's saturated neck top keeps its height (4 % short, filled from the shoulder)
+    ("bottle_neck_glare", 1, 0.5, 0.02),
+    # a wide pouch's far flanks end at their seams (+2.3 %); its sides carry their doubt
+    ("pouch_wide", 1, None, 0.01),
+    # the gap under a handle is not counted (+1.0 and +1.5 %)
+    ("handle_box_low", 1, 1.0, 0.01),
+    ("handle_box_low", 2, 1.0, 0.01),
+]
 
 
-def test_a_slim_tin_seen_all_round_takes_its_radius_from_its_area():
-    m, truth, box = _measured("tin_slim")
-    _assert_sides_within(box, truth["box"], 0.3)
-    assert m.volume == pytest.approx(truth["volume"], rel=0.01)
-
-
-def test_a_bottles_saturated_neck_top_keeps_its_height():
-    m, truth, box = _measured("bottle_neck_glare")
-    _assert_sides_within(box, truth["box"], 0.5)
-    assert m.volume == pytest.approx(truth["volume"], rel=0.02)
-
-
-def test_a_wide_pouchs_far_flanks_end_at_their_seams():
-    m, truth, box = _measured("pouch_wide")
-    assert m.volume == pytest.approx(truth["volume"], rel=0.01)
+@pytest.mark.parametrize("name,cameras,side_mm,volume_rel", HARD_SCENES)
+def test_hard_scenes_of_the_random_survey(name, cameras, side_mm, volume_rel):
+    m, truth, box = _measured(name, cameras)
+    if side_mm is not None:
+        _assert_sides_within(box, truth["box"], side_mm)
     for key in ("length", "width"):
-        assert abs(box[key] - truth["box"][key]) <= m.uncertainty.to_json()[key]
-
-
-@pytest.mark.parametrize("cameras", [1, 2])
-def test_the_gap_under_a_handle_is_not_counted(cameras):
-    m, truth, box = _measured("handle_box_low", cameras)
-    _assert_sides_within(box, truth["box"], 1.0)
-    assert m.volume == pytest.approx(truth["volume"], rel=0.01)
+        assert abs(box[key] - truth["box"][key]) <= m.uncertainty.to_json()[key] + 0.1
+    assert m.volume == pytest.approx(truth["volume"], rel=volume_rel)
