@@ -163,9 +163,10 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
         if disc is not None:   # round: the disc's square, whatever the cameras missed of the rim
             seen_area = field_area + edge_area
             if len(clouds) == 1 and disc.arc_deg >= 360.0:
-                # the whole disc was sampled: its unbiased area sets the radius (the hull of
-                # a whole rim's samples lies outside it by their noise: a 45 mm tin's
-                # circle was 0.33 mm too large, 3 % of its area, and failed the first test)
+                # the whole rim was sampled: its unbiased area sets the radius (the hull of
+                # its samples lies outside it by their noise: a 45 mm tin's circle came out
+                # 0.33 mm large). A rim seen in part keeps its fit, even where the area
+                # seen nearly fills the disc (a 54 mm bottle's came out 0.95 mm narrow so)
                 disc = replace(disc, radius=float(np.sqrt(seen_area / np.pi)), spread=0.0)
             side = 2.0 * disc.radius
             box = Box(side, side, top, np.array([*disc.center, top / 2.0]), box.axes)
