@@ -215,19 +215,20 @@ def outline_disc(outline: np.ndarray, views: np.ndarray | None = None, tolerance
     arc = float(len(np.unique((angle // 10).astype(int))) * 10)
     if arc < min_arc_deg:
         return None
+    enclosing = Disc(centre, float(radius), arc_deg=arc)
     if views is None:
-        return Disc(centre, float(radius), arc_deg=arc)
+        return enclosing
     out = (pts - centre) / np.maximum(np.hypot(*(pts - centre).T), 1e-9)[:, None]
     toward = np.asarray(views, float)[:, :2] - centre
     toward /= np.maximum(np.hypot(*toward.T), 1e-9)[:, None]
     facing = on & ((out @ toward.T).max(axis=1) >= np.cos(np.radians(facing_deg)))
     if np.count_nonzero(facing) < 40:
-        return Disc(centre, float(radius), arc_deg=arc)
+        return enclosing
     p = pts[facing]
     A = np.stack([p[:, 0], p[:, 1], np.ones(len(p))], axis=1)
     coef, *_ = np.linalg.lstsq(A, -(p ** 2).sum(axis=1), rcond=None)
     fitted = -coef[:2] / 2
     r2 = float(fitted @ fitted - coef[2])
     if not r2 > 0 or abs(np.sqrt(r2) - radius) > tolerance:
-        return Disc(centre, float(radius), arc_deg=arc)
+        return enclosing
     return Disc(fitted, float(np.sqrt(r2)), float(abs(np.sqrt(r2) - radius)), arc)

@@ -179,8 +179,9 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             resting = resting_sides(circles, box)   # decided once: bounds, hollows, straddle band
             reach, doubt, settled = belt_bounded_reach(
                 curved_side_extents(circles), circles, box, belt_xy, resting)
-            seen_to, seen_doubt, seen_flanks = silhouette_reach(points[::max(1, thin // 4)], box, settled,
-                                                           belt_xy[::max(1, len(belt_xy) // 20_000)])
+            # on 4x the circles' samples: a steep far flank shows in few pixels
+            seen_to, seen_doubt, seen_flanks = silhouette_reach(
+                points[::max(1, thin // 4)], box, settled, belt_xy[::max(1, len(belt_xy) // 20_000)])
             # the silhouette's flank outreaches the circle's (by more than a pixel or two:
             # where both agree, the circle's tangent stands, with its own doubt)
             outreach = seen_to > reach + np.where(reach > 0, OUTREACH_MM, 0.0)
@@ -261,9 +262,8 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
 def _closed_by_footprint(points: np.ndarray, field_) -> np.ndarray:
     """A top view closed by its footprint on the belt (z = 0): the object the seed's
     PCA box, eq. (4)-(9), is meant for (its cloud is closed by two cameras)."""
-    ys, xs = np.nonzero(field_.footprint)
-    bottom = np.stack([field_.origin[0] + (xs + 0.5) * field_.cell,
-                       field_.origin[1] + (ys + 0.5) * field_.cell, np.zeros(len(xs))], axis=1)
+    xy = field_.footprint_centres()
+    bottom = np.column_stack([xy, np.zeros(len(xy))])
     return np.concatenate([points, bottom.astype(points.dtype)])
 
 

@@ -38,6 +38,11 @@ class HeightField:
             edge = np.minimum(self.coverage / np.float32(self.cell ** 2), np.float32(1.0))
         return np.where(inner, np.float32(1.0), edge) * self.footprint
 
+    def footprint_centres(self) -> np.ndarray:
+        """Centres (n, 2) mm of the footprint's cells, in raster order (``np.nonzero``'s)."""
+        ys, xs = np.nonzero(self.footprint)
+        return np.stack([self.origin[0] + (xs + 0.5) * self.cell, self.origin[1] + (ys + 0.5) * self.cell], axis=1)
+
     def area(self) -> float:
         """Footprint area, mm²."""
         return float(self.cell_weights().sum() * self.cell ** 2)
@@ -397,9 +402,8 @@ def silhouette_correction(field: HeightField, box, flanks, inset_cells: float = 
 def _footprint_cells(field: HeightField, box) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The footprint's cells: centres in ``box``'s frame (n, 2) mm, heights (n,) mm and
     coverage weights (n,)."""
-    ys, xs = np.nonzero(field.footprint)
-    xy = np.stack([field.origin[0] + (xs + 0.5) * field.cell, field.origin[1] + (ys + 0.5) * field.cell], axis=1)
-    return box.local(xy), field.height[ys, xs], field.cell_weights()[ys, xs]
+    inside = field.footprint
+    return box.local(field.footprint_centres()), field.height[inside], field.cell_weights()[inside]
 
 
 def glare_volume(field: HeightField, glare: np.ndarray, belt_xy: np.ndarray) -> float:
@@ -413,8 +417,10 @@ def glare_volume(field: HeightField, glare: np.ndarray, belt_xy: np.ndarray) -> 
     except where the belt was seen (``belt_xy`` (k, 2) mm): its cells outside the
     footprint join it, the footprint's cells without samples take its height, and the
     footprint's outline cells it closes in count whole; joined cells on the new
-    outline count half (covered half, on average). The footprint itself, and the box,
-    stay as the samples have them.
+    outline count half (covered half, on average): the volume is that of the joined
+    field less the field's. The footprint itself, and the box, stay as the samples have
+    them (joined into the footprint, the glare moved the outline's growth: a narrow
+    box came out 1.2 and 1.5 mm large).
     """
     if len(glare) == 0 or not field.footprint.any():
         return 0.0
@@ -427,9 +433,9 @@ def glare_volume(field: HeightField, glare: np.ndarray, belt_xy: np.ndarray) -> 
     after = np.maximum(0, hi - np.array([nx, ny]))
     pad = ((before[1], after[1]), (before[0], after[0]))
     footprint = np.pad(field.footprint, pad)
-    height = np.pad(field.height, pad).astype(np.float64)
-    weight = np.pad(field.cell_weights(), pad)
-    measured = footprint if field.coverage is None else np.pad(field.coverage > 0, pad)
+    height = np.pad(field.height, pad)
+    coverage = None if field.coverage is None else np.pad(field.coverage, pad)
+    measured = footprint if coverage is None else coverage > 0
     origin = field.origin - before * field.cell
     shape = footprint.shape
     flat = flat_cells(xy, origin, field.cell, shape)
@@ -443,14 +449,10 @@ def glare_volume(field: HeightField, glare: np.ndarray, belt_xy: np.ndarray) -> 
     if not joined.any() and not refill.any():
         return 0.0
     # the glare's own height where it has one, else the nearest such cell or sample's
-    known = measured | under
-    surface = np.where(under, level, height)
-    ry, rx = nearest_set_cell(known)
-    cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
-    inner = cv2.erode((footprint | joined).astype(np.uint8), cross, borderType=cv2.BORDER_CONSTANT,
-                      borderValue=0).astype(bool)
-    # the footprint's cells: outline cells the glare now closes in count whole
-    new_weight = np.where(inner, np.float32(1.0), weight)
-    gain = float((surface[footprint] * new_weight[footprint] - height[footprint] * weight[footprint]).sum())
-    gain += float((surface[ry[joined], rx[joined]] * np.where(inner[joined], 1.0, 0.5)).sum())
-    return gain * field.cell ** 2
+    surface = np.where(under, level, height).astype(np.float32)
+    ry, rx = nearest_set_cell(measured | under)
+    surface[joined] = surface[ry[joined], rx[joined]]
+    if coverage is not None:
+        coverage = np.where(joined, np.float32(0.5 * field.cell ** 2), coverage)
+    grown = HeightField(surface, footprint | joined, field.cell, origin, coverage)
+    return heightfield_volume(grown) - heightfield_volume(field)
