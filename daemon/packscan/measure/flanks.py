@@ -2,7 +2,7 @@
 steep to be lit or seen, and how far it reaches (pure functions, mm)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -166,14 +166,84 @@ def flank_circles(points: np.ndarray, box: Box, band: float = 15.0, segments: in
     return found
 
 
-def curved_side_extents(circles: list[FlankCircle], max_reach: float = 12.0) -> np.ndarray:
+def curved_side_extents(circles: list[FlankCircle], max_reach: float = 12.0,
+                        exact: np.ndarray | None = None) -> np.ndarray:
     """How far each side of an upright box must move out to reach a rounded object's
     unseen flank, mm (4,): +length, −length, +width, −width sides: the outermost point
-    of its :func:`flank_circles` (their vertical tangent), within 0..``max_reach``."""
+    of its :func:`flank_circles` (their vertical tangent), within 0..``max_reach``.
+    ``exact`` (4,) bool sides hold one circle fitted to the whole cross-section
+    (:func:`lying_cylinder_circles`): its tangent stands, inwards too (the outline a
+    straddle band grew lies outside it), from −``max_reach`` out to its radius (a
+    far flank may hide more than ``max_reach``: 12.4 mm of a 94 mm cylinder)."""
     reach = np.zeros(4)
     for c in circles:
         reach[c.side] = max(reach[c.side], float(np.clip(c.reach, 0.0, max_reach)))
+    if exact is not None:
+        for c in circles:
+            if exact[c.side]:
+                reach[c.side] = float(np.clip(c.reach, -max_reach, max(max_reach, c.r)))
     return reach
+
+
+def lying_cylinder_circles(points: np.ndarray, box: Box, circles: list[FlankCircle],
+                           resting: np.ndarray, end_band: float = 15.0, max_rms: float = 0.5,
+                           max_inside: float = 2.0, iterations: int = 8) -> tuple[list[FlankCircle], np.ndarray]:
+    """``circles`` with those of each pair of opposite ``resting`` sides (one lying
+    cylinder, :func:`resting_sides`) replaced by one circle resting on the belt,
+    fitted to the whole cross-section, and which sides (4,) bool got it.
+
+    Each side's circle sees only its own flank's band, out to where it turns too steep
+    to be seen: a far flank's short arc came out 0.45 mm large in radius, and a 60 mm
+    cylinder 0.8 mm wide. Fitted to every sample across the part (``end_band`` mm
+    clear of its flat ends), centre ``uc`` across and radius ``r`` with its centre
+    ``r`` above the belt, by Gauss-Newton on the geometric distance (residuals beyond
+    three times their rms dropped after the first passes), the width came out within
+    0.01 mm. The fit stands only where its rms is within ``max_rms`` mm and its
+    diameter within 3 % (1 mm at least) of the part's height ``box.height``, and
+    neither tangent lies more than ``max_inside`` mm inside the outline (the outline's
+    own error is a pixel or two): a shape that is not one cylinder keeps its sides' own
+    circles. ``points`` (n, 3) mm.
+    """
+    resting = np.asarray(resting, bool)
+    fitted = np.zeros(4, bool)
+    if not circles:
+        return circles, fitted
+    local = box.local(points.astype(np.float64))
+    halves = np.array([box.length, box.width]) / 2.0
+    out = list(circles)
+    for side in (0, 2):
+        mine = [c for c in circles if c.side in (side, side + 1)]
+        if not (resting[side] and resting[side + 1]) or not mine:
+            continue
+        axis = side // 2
+        keep = np.abs(local[:, 1 - axis]) < halves[1 - axis] - end_band
+        if np.count_nonzero(keep) < 200:
+            continue
+        u, z = local[keep, axis], points[keep, 2].astype(np.float64)
+        # from the sides' own circles: centres −tc in from either side
+        r = float(np.median([c.r for c in mine]))
+        uc = float(np.median([(halves[axis] + c.tc) * (1.0 if c.side == side else -1.0) for c in mine]))
+        ok = np.ones(len(u), bool)
+        for it in range(iterations):
+            du, dz = u - uc, z - r
+            d = np.maximum(np.hypot(du, dz), 1e-9)
+            e = d - r
+            if it >= 2:                 # the first passes bring it near; then outliers go
+                ok = np.abs(e) < 3.0 * max(float(np.sqrt(np.mean(e[ok] ** 2))), 0.05)
+            jac = np.stack([-du / d, -dz / d - 1.0], axis=1)[ok]
+            step = np.linalg.lstsq(jac, -e[ok], rcond=None)[0]
+            uc, r = uc + float(step[0]), r + float(step[1])
+        rms = float(np.sqrt(np.mean((np.hypot(u - uc, z - r) - r)[ok] ** 2)))
+        inside = halves[axis] - min(uc + r, r - uc)      # how far a tangent lies inside the outline
+        if not (rms <= max_rms and abs(2.0 * r - box.height) <= max(1.0, 0.03 * box.height)
+                and inside <= max_inside):
+            continue
+        for k, c in enumerate(out):
+            if c.side in (side, side + 1):
+                tc = (uc if c.side == side else -uc) - halves[axis]
+                out[k] = replace(c, tc=tc, zc=r, r=r)
+        fitted[side] = fitted[side + 1] = True
+    return out, fitted
 
 
 def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, belt_xy: np.ndarray,

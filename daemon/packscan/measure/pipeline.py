@@ -11,7 +11,7 @@ from ..capture import Capture
 from ..errors import PackscanError
 from .box import Box, min_volume_box, outline_disc, pca_box, upright_box
 from .flanks import (belt_bounded_reach, curved_side_extents, extend_box, flank_circles,
-                     resting_sides, silhouette_reach)
+                     lying_cylinder_circles, resting_sides, silhouette_reach)
 from .decode import decode_camera
 from .geometry import undistort_lut
 from .glare import glare_reach_per_axis
@@ -177,14 +177,16 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             circles = flank_circles(points[::thin], box)
             flank_box = box
             resting = resting_sides(circles, box)   # decided once: bounds, hollows, straddle band
+            circles, exact = lying_cylinder_circles(points[::thin], box, circles, resting)
             reach, doubt, settled = belt_bounded_reach(
-                curved_side_extents(circles), circles, box, belt_xy, resting)
+                curved_side_extents(circles, exact=exact), circles, box, belt_xy, resting)
             # on 4x the circles' samples: a steep far flank shows in few pixels
             seen_to, seen_doubt, seen_flanks = silhouette_reach(
                 points[::max(1, thin // 4)], box, settled, belt_xy[::max(1, len(belt_xy) // 20_000)])
             # the silhouette's flank outreaches the circle's (by more than a pixel or two:
             # where both agree, the circle's tangent stands, with its own doubt)
-            outreach = seen_to > reach + np.where(reach > 0, OUTREACH_MM, 0.0)
+            # (a lying cylinder's own circle stands, inside the outline too)
+            outreach = ~exact & (seen_to > reach + np.where(reach > 0, OUTREACH_MM, 0.0))
             # where no circle moves a side out, the silhouette's doubt counts too (a side
             # seen in a few stray pixels only, whose seam may lie anywhere near)
             doubt = np.where(outreach, seen_doubt, np.where(reach > 0, doubt, np.maximum(doubt, seen_doubt)))

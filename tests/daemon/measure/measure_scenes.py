@@ -70,6 +70,14 @@ SCENES = {
     "pouch_wide": lambda: Scene("pouch_wide", (Placement(
         product("pouch", length=186.82, width=205.47, height=37.96), -165.41, 69.11, -6.09,
         752587133),)),
+    # lying cylinders whose far flank is seen over a short arc only: its own circle put
+    # the far side 0.8 and 0.7 mm out (box volume +1.2 and +1.5 % with one camera)
+    "lying_cylinder_60": lambda: Scene("lying_cylinder_60", (Placement(
+        product("lying_cylinder", diameter=59.71, length=258.11), 152.24, 21.11, -65.21,
+        1942236769),)),
+    "lying_cylinder_43": lambda: Scene("lying_cylinder_43", (Placement(
+        product("lying_cylinder", diameter=42.99, length=213.31), 136.68, -59.68, 39.05,
+        91195515),)),
     # a low box with a handle the camera sees the lid under (+1.0 % counted solid)
     "handle_box_low": lambda: Scene("handle_box_low", (Placement(
         product("handle_box", length=183.45, width=134.23, height=66.1, handle_span=95.7,

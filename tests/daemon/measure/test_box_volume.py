@@ -7,6 +7,7 @@ from scipy.spatial.transform import Rotation
 
 from packscan.measure.box import Box, min_area_rectangle, min_volume_box, outline_disc, pca_box
 from packscan.measure.flanks import (FlankCircle, SilhouetteFlank, belt_bounded_reach,
+                                     curved_side_extents, flank_circles, lying_cylinder_circles,
                                      resting_sides, silhouette_reach)
 from packscan.measure.volume import (HeightField, delaunay_volume, gap_correction, glare_volume,
                                      height_field, heightfield_volume, quadric_normals,
@@ -283,6 +284,40 @@ def test_a_steep_flank_ends_where_the_belt_is_first_seen_beside_it(zc, r, belt_a
                                          resting_sides([circle], box))
     assert reach[0] == pytest.approx(belt_at - 0.25 if moved else -1.0)
     assert np.all(reach[1:] == 0.0)
+
+
+def _lying_section(radius, width, height, near_deg, far_deg, rng, length=200.0, n=20_000):
+    """Points of a lying elliptic cylinder along x (``width`` across y, ``height`` up,
+    resting on the belt), seen from above down to ``near_deg`` past the top on −y and
+    ``far_deg`` on +y (angles from the top, about the section's centre), 0.05 mm noise."""
+    angle = np.radians(rng.uniform(-near_deg, far_deg, n))
+    x = rng.uniform(-length / 2, length / 2, n)
+    y = width / 2 * np.sin(angle)
+    z = height / 2 * (1 + np.cos(angle))
+    return np.stack([x, y, z], axis=1) + rng.normal(0.0, 0.05, (n, 3))
+
+
+@pytest.mark.parametrize("shape", ["cylinder", "oval"])
+def test_a_lying_cylinder_is_one_circle_across_both_its_flanks(shape):
+    # the far flank seen 60° past the top only, the near one 100°: the far side's own
+    # circle, through a short arc, reached 0.8 mm too far on a random 60 mm cylinder
+    rng = np.random.default_rng(3)
+    width, height = (60.0, 60.0) if shape == "cylinder" else (60.0, 52.0)
+    points = _lying_section(30.0, width, height, 100.0, 60.0, rng)
+    seen = np.ptp(points[:, 1])
+    box = Box(200.0, seen, height, np.array([0.0, points[:, 1].min() + seen / 2, height / 2]), np.eye(3))
+    circles = flank_circles(points, box)
+    resting = np.array([False, False, True, True])
+    fitted_circles, fitted = lying_cylinder_circles(points, box, circles, resting)
+    reach = curved_side_extents(fitted_circles, exact=fitted)
+    if shape == "cylinder":
+        assert list(fitted) == [False, False, True, True]
+        assert box.width + reach[2] + reach[3] == pytest.approx(60.0, abs=0.05)
+        # one circle, on the belt, on both sides
+        assert {round(c.r, 6) for c in fitted_circles} == {round(fitted_circles[0].r, 6)}
+        assert fitted_circles[0].zc == fitted_circles[0].r == pytest.approx(30.0, abs=0.05)
+    else:   # an oval section is no one circle: each side keeps its own
+        assert not fitted.any() and fitted_circles == circles
 
 
 def test_a_flank_circle_overshooting_the_belt_seen_just_beside_it_stops_there():

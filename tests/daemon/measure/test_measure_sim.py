@@ -235,6 +235,10 @@ HARD_SCENES = [
     ("bottle_neck_glare", 1, 0.5, 0.02),
     # a wide pouch's far flanks end at their seams (+2.3 %); its sides carry their doubt
     ("pouch_wide", 1, None, 0.01),
+    # a lying cylinder is one circle across both flanks: each flank's own put the far
+    # side 0.75 mm out (box volume +1.1 and +1.5 %)
+    ("lying_cylinder_60", 1, 0.5, 0.01),
+    ("lying_cylinder_43", 1, 0.5, 0.01),
     # the gap under a handle is not counted (+1.0 and +1.5 %)
     ("handle_box_low", 1, 1.0, 0.01),
     ("handle_box_low", 2, 1.0, 0.01),
