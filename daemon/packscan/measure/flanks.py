@@ -187,7 +187,7 @@ def curved_side_extents(circles: list[FlankCircle], max_reach: float = 12.0,
 
 def lying_cylinder_circles(points: np.ndarray, box: Box, circles: list[FlankCircle],
                            resting: np.ndarray, end_band: float = 15.0, max_rms: float = 0.5,
-                           max_inside: float = 2.0, iterations: int = 8) -> tuple[list[FlankCircle], np.ndarray]:
+                           max_inside: float = 2.0, iterations: int = 8, max_samples: int = 4000) -> tuple[list[FlankCircle], np.ndarray]:
     """``circles`` with those of each pair of opposite ``resting`` sides (one lying
     cylinder, :func:`resting_sides`) replaced by one circle resting on the belt,
     fitted to the whole cross-section, and which sides (4,) bool got it.
@@ -219,7 +219,9 @@ def lying_cylinder_circles(points: np.ndarray, box: Box, circles: list[FlankCirc
         keep = np.abs(local[:, 1 - axis]) < halves[1 - axis] - end_band
         if np.count_nonzero(keep) < 200:
             continue
-        u, z = local[keep, axis], points[keep, 2].astype(np.float64)
+        # 4000 samples fix two unknowns far below the noise, in an eighth of the time (15 ms)
+        step = max(1, np.count_nonzero(keep) // max_samples)
+        u, z = local[keep, axis][::step], points[keep, 2][::step].astype(np.float64)
         # from the sides' own circles: centres −tc in from either side
         r = float(np.median([c.r for c in mine]))
         uc = float(np.median([(halves[axis] + c.tc) * (1.0 if c.side == side else -1.0) for c in mine]))
@@ -230,9 +232,10 @@ def lying_cylinder_circles(points: np.ndarray, box: Box, circles: list[FlankCirc
             e = d - r
             if it >= 2:                 # the first passes bring it near; then outliers go
                 ok = np.abs(e) < 3.0 * max(float(np.sqrt(np.mean(e[ok] ** 2))), 0.05)
-            jac = np.stack([-du / d, -dz / d - 1.0], axis=1)[ok]
-            step = np.linalg.lstsq(jac, -e[ok], rcond=None)[0]
-            uc, r = uc + float(step[0]), r + float(step[1])
+            ju, jr = (-du / d)[ok], (-dz / d - 1.0)[ok]       # the Jacobian's two columns
+            normal = np.array([[ju @ ju, ju @ jr], [ju @ jr, jr @ jr]])
+            delta = np.linalg.solve(normal, -np.array([ju @ e[ok], jr @ e[ok]]))
+            uc, r = uc + float(delta[0]), r + float(delta[1])
         rms = float(np.sqrt(np.mean((np.hypot(u - uc, z - r) - r)[ok] ** 2)))
         inside = halves[axis] - min(uc + r, r - uc)      # how far a tangent lies inside the outline
         if not (rms <= max_rms and abs(2.0 * r - box.height) <= max(1.0, 0.03 * box.height)
