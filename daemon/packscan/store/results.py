@@ -21,7 +21,9 @@ when a write fails (disk full, I/O error, locked) the row waits in memory, ``fau
 says so, and every later append (or :meth:`flush`) writes the waiting rows first, in
 order; call :meth:`flush` now and then (e.g. once a second) so they are written even
 while the line is idle. Waiting rows use memory (about 1 kB each) until the disk
-recovers; they are lost only if the process dies meanwhile. Each row is its own
+recovers; at :meth:`close` those still waiting go to a spill file beside the database
+(:mod:`.spill`; to the log where even that fails) and the next start writes them in
+first. They are lost only if the process dies meanwhile. Each row is its own
 transaction with ``synchronous=FULL``: a committed result survives a power cut. One
 writer per data folder (a lock file; a second one fails at start with a one-line error);
 readers (``readonly=True``, e.g. ``packscan results``) may run beside it. All methods
@@ -46,6 +48,7 @@ from ..errors import PackscanError
 from ..plc.faults import FaultCode
 from . import chain
 from .captures import CaptureKeeper
+from .spill import SPILL_NAME, read_spill, write_spill
 
 log = logging.getLogger("packscan.store")
 DB_NAME = "results.sqlite3"
@@ -136,11 +139,42 @@ class ResultStore:
         self._next_id, self._head = (last[0] + 1, last[1]) if last else (1, chain.GENESIS)
         self.captures = CaptureKeeper(self.data_dir / "captures", capture_quota_mb,
                                       self._conn, self._lock, readonly=readonly)
+        self.spill_path = self.data_dir / SPILL_NAME
+        if not readonly:
+            self._take_spill()
+
+    def _take_spill(self) -> None:
+        """Results the last run could not store before it stopped: written in first,
+        in order; the file goes once they are stored."""
+        if not self.spill_path.is_file():
+            return
+        try:
+            rows = read_spill(self.spill_path, self._next_id, self._head, self._key)
+        except (OSError, ValueError) as err:
+            kept = self.spill_path.with_name(f"{self.spill_path.stem}.rejected-{int(self._clock())}.jsonl")
+            try:
+                self.spill_path.rename(kept)
+            except OSError:
+                kept = self.spill_path
+            log.error("store: unstored results of the last run not taken in: %s; left in %s",
+                      str(err).splitlines()[0], kept)
+            return
+        if rows:
+            self._pending.extend(rows)
+            self._next_id, self._head = rows[-1][0] + 1, rows[-1][-1]
+            log.warning("store: %d result(s) the last run could not store are written now",
+                        len(rows))
+        if self.flush():
+            self.spill_path.unlink(missing_ok=True)
 
     def close(self) -> None:
+        """Store what waits; what still cannot be stored goes to :data:`SPILL_NAME`
+        beside the database (or, failing that, to the log), for the next start."""
         with self._lock:
-            if not self.readonly:
-                self.flush()
+            if not self.readonly and not self.flush():
+                if write_spill(self.spill_path, list(self._pending)):
+                    log.error("store: %d result(s) could not be stored; kept in %s for the "
+                              "next start", len(self._pending), self.spill_path)
             self._conn.close()
             if self._lock_file is not None:
                 self._lock_file.close()

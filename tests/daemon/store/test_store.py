@@ -14,6 +14,7 @@ from packscan.commands.results import parse_time
 from packscan.errors import PackscanError
 from packscan.plc.faults import FaultCode
 from packscan.store import DB_NAME, ResultStore
+from packscan.store.spill import SPILL_NAME
 
 
 def record(i: int, **kw) -> dict:
@@ -115,6 +116,77 @@ def test_full_disk_keeps_results_in_memory_raises_the_fault_and_loses_nothing(st
     rows = store.query()
     assert [r["id"] for r in rows] == list(range(1, 10)) and all(r["stored"] for r in rows)
     assert store.verify() == (True, None)
+
+
+def _fill_disk(store):
+    conn = store._conn
+    pages = conn.execute("PRAGMA page_count").fetchone()[0]
+    conn.execute(f"PRAGMA max_page_count = {pages}")   # the database cannot grow: SQLITE_FULL
+
+
+def _one_stored_one_waiting(data):
+    store = ResultStore(data)
+    store.append(record(0))
+    _fill_disk(store)
+    store.append(record(1, device_state={"blob": "x" * 20000}))
+    assert store.pending == 1
+    return store
+
+
+def test_results_waiting_at_shutdown_are_kept_and_stored_at_the_next_start(tmp_path, caplog):
+    data = tmp_path / "data"
+    store = ResultStore(data)
+    for i in range(3):
+        store.append(record(i))
+    _fill_disk(store)
+    for i in range(3, 8):
+        store.append(record(i, device_state={"blob": "x" * 20000}))
+    waiting = store.pending
+    assert waiting > 0
+    store.close()                                  # the disk is still full
+    assert (data / SPILL_NAME).is_file()
+    assert "kept in" in caplog.text
+    with ResultStore(data) as again:               # the disk has room again
+        assert not (data / SPILL_NAME).exists() and again.pending == 0
+        assert again.append(record(8)) == 9
+        rows = again.query()
+        assert [r["part_id"] for r in rows] == list(range(9)) and all(r["stored"] for r in rows)
+        assert again.verify() == (True, None)
+
+
+def test_results_that_cannot_even_be_spilled_go_to_the_log(tmp_path, caplog, monkeypatch):
+    data = tmp_path / "data"
+    store = _one_stored_one_waiting(data)
+
+    def no_space(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr("packscan.store.spill.open", no_space, raising=False)
+    store.close()
+    assert not (data / SPILL_NAME).exists()
+    lines = [r.getMessage() for r in caplog.records if r.levelname == "CRITICAL"]
+    assert any("unstored result 2:" in line and '"plc"' in line for line in lines)
+
+
+@pytest.mark.parametrize("damage", ["not json", "wrong id", "edited"])
+def test_a_damaged_spill_file_is_left_for_a_technician_and_the_store_opens(tmp_path, caplog, damage):
+    data = tmp_path / "data"
+    store = _one_stored_one_waiting(data)
+    store.close()
+    spill = data / SPILL_NAME
+    row = json.loads(spill.read_text().splitlines()[0])
+    if damage == "not json":
+        spill.write_text("{oops\n")
+    elif damage == "wrong id":
+        spill.write_text(json.dumps([7] + row[1:]) + "\n")
+    else:
+        row[3] = 99                                # the part id changed: the hash no longer fits
+        spill.write_text(json.dumps(row) + "\n")
+    with ResultStore(data) as again:
+        assert again.count() == 1 and again.append(record(2)) == 2
+    assert not spill.exists()
+    kept = list(data.glob("results-unstored.rejected-*.jsonl"))
+    assert len(kept) == 1 and "not taken in" in caplog.text
+    assert f"{SPILL_NAME}: line 1" in caplog.text
 
 
 def make_capture(folder, size: int):
