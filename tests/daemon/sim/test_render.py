@@ -50,9 +50,10 @@ def test_pattern_value_at_the_projector_coordinate_with_gamma():
     inside = (geo.u > 5) & (geo.u < pw - 6) & (geo.v > 5) & (geo.v < ph - 6)  # not the frame's blurred edge
     lit = geo.lit & (white - black > 5) & inside
     for pattern, s in ((PhasePattern("u", 1408.0, 4, 1), geo.u), (PhasePattern("v", 900.0, 3, 2), geo.v)):
-        ratio = (renderer.expected(0, pattern) - black) / (white - black)
+        # only where lit: elsewhere white equals black (0/0)
+        ratio = (renderer.expected(0, pattern)[lit] - black[lit]) / (white[lit] - black[lit])
         expect = pattern_values(pattern, np.rint(s[lit])) ** gamma
-        np.testing.assert_allclose(ratio[lit], expect, atol=0.01, err_msg=pattern.axis)
+        np.testing.assert_allclose(ratio, expect, atol=0.01, err_msg=pattern.axis)
 
 
 def test_shadowed_and_unlit_pixels_get_ambient_only():
