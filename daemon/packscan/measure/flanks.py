@@ -187,7 +187,8 @@ def curved_side_extents(circles: list[FlankCircle], max_reach: float = 12.0,
 
 def lying_cylinder_circles(points: np.ndarray, box: Box, circles: list[FlankCircle],
                            resting: np.ndarray, end_band: float = 15.0, max_rms: float = 0.5,
-                           max_inside: float = 2.0, iterations: int = 8, max_samples: int = 4000) -> tuple[list[FlankCircle], np.ndarray]:
+                           max_inside: float = 2.0, iterations: int = 8, max_samples: int = 4000
+                           ) -> tuple[list[FlankCircle], np.ndarray]:
     """``circles`` with those of each pair of opposite ``resting`` sides (one lying
     cylinder, :func:`resting_sides`) replaced by one circle resting on the belt,
     fitted to the whole cross-section, and which sides (4,) bool got it.
@@ -225,18 +226,10 @@ def lying_cylinder_circles(points: np.ndarray, box: Box, circles: list[FlankCirc
         # from the sides' own circles: centres −tc in from either side
         r = float(np.median([c.r for c in mine]))
         uc = float(np.median([(halves[axis] + c.tc) * (1.0 if c.side == side else -1.0) for c in mine]))
-        ok = np.ones(len(u), bool)
-        for it in range(iterations):
-            du, dz = u - uc, z - r
-            d = np.maximum(np.hypot(du, dz), 1e-9)
-            e = d - r
-            if it >= 2:                 # the first passes bring it near; then outliers go
-                ok = np.abs(e) < 3.0 * max(float(np.sqrt(np.mean(e[ok] ** 2))), 0.05)
-            ju, jr = (-du / d)[ok], (-dz / d - 1.0)[ok]       # the Jacobian's two columns
-            normal = np.array([[ju @ ju, ju @ jr], [ju @ jr, jr @ jr]])
-            delta = np.linalg.solve(normal, -np.array([ju @ e[ok], jr @ e[ok]]))
-            uc, r = uc + float(delta[0]), r + float(delta[1])
-        rms = float(np.sqrt(np.mean((np.hypot(u - uc, z - r) - r)[ok] ** 2)))
+        fit = _resting_circle(u, z, uc, r, iterations)
+        if fit is None:
+            continue
+        uc, r, rms = fit
         inside = halves[axis] - min(uc + r, r - uc)      # how far a tangent lies inside the outline
         if not (rms <= max_rms and abs(2.0 * r - box.height) <= max(1.0, 0.03 * box.height)
                 and inside <= max_inside):
@@ -247,6 +240,30 @@ def lying_cylinder_circles(points: np.ndarray, box: Box, circles: list[FlankCirc
                 out[k] = replace(c, tc=tc, zc=r, r=r)
         fitted[side] = fitted[side + 1] = True
     return out, fitted
+
+
+def _resting_circle(u: np.ndarray, z: np.ndarray, uc: float, r: float, iterations: int
+                    ) -> tuple[float, float, float] | None:
+    """Centre ``uc`` and radius ``r`` (mm) of the circle resting on the belt (its centre
+    ``r`` up) nearest to the samples (u, z) (n,) mm, by Gauss-Newton on the geometric
+    distance from the start given; with the rms of the residuals kept (those beyond
+    three times their rms drop out after the first two passes). None where it fails."""
+    ok = np.ones(len(u), bool)
+    for it in range(iterations):
+        du, dz = u - uc, z - r
+        d = np.maximum(np.hypot(du, dz), 1e-9)
+        e = d - r
+        if it >= 2:                 # the first passes bring it near; then outliers go
+            ok = np.abs(e) < 3.0 * max(float(np.sqrt(np.mean(e[ok] ** 2))), 0.05)
+        ju, jr = (-du / d)[ok], (-dz / d - 1.0)[ok]       # the Jacobian's two columns
+        normal = np.array([[ju @ ju, ju @ jr], [ju @ jr, jr @ jr]])
+        try:
+            delta = np.linalg.solve(normal, -np.array([ju @ e[ok], jr @ e[ok]]))
+        except np.linalg.LinAlgError:
+            return None
+        uc, r = uc + float(delta[0]), r + float(delta[1])
+    rms = float(np.sqrt(np.mean((np.hypot(u - uc, z - r) - r)[ok] ** 2)))
+    return (uc, r, rms) if np.isfinite(rms) else None
 
 
 def belt_bounded_reach(reach: np.ndarray, circles: list[FlankCircle], box: Box, belt_xy: np.ndarray,

@@ -320,6 +320,16 @@ def test_a_lying_cylinder_is_one_circle_across_both_its_flanks(shape):
         assert not fitted.any() and fitted_circles == circles
 
 
+def test_degenerate_samples_keep_the_sides_own_circles():
+    # every sample in one place: no circle can be fitted, and nothing raises
+    box = Box(200.0, 60.0, 60.0, np.array([0.0, 0.0, 30.0]), np.eye(3))
+    circles = [FlankCircle(2, (-50.0, 50.0), -20.0, 30.0, 30.0, 0.0),
+               FlankCircle(3, (-50.0, 50.0), -20.0, 30.0, 30.0, 0.0)]
+    points = np.tile([[0.0, 0.0, 60.0]], (500, 1))
+    out, fitted = lying_cylinder_circles(points, box, circles, np.array([False, False, True, True]))
+    assert not fitted.any() and out == circles
+
+
 def test_a_flank_circle_overshooting_the_belt_seen_just_beside_it_stops_there():
     # a flat pouch: the circle through its flank's last 15 mm turns vertical 4 mm out,
     # but the camera sees the belt 1 mm past the samples (a random pouch came out 7.8 mm long)
