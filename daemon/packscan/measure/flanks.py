@@ -166,22 +166,13 @@ def flank_circles(points: np.ndarray, box: Box, band: float = 15.0, segments: in
     return found
 
 
-def curved_side_extents(circles: list[FlankCircle], max_reach: float = 12.0,
-                        exact: np.ndarray | None = None) -> np.ndarray:
+def curved_side_extents(circles: list[FlankCircle], max_reach: float = 12.0) -> np.ndarray:
     """How far each side of an upright box must move out to reach a rounded object's
     unseen flank, mm (4,): +length, −length, +width, −width sides: the outermost point
-    of its :func:`flank_circles` (their vertical tangent), within 0..``max_reach``.
-    ``exact`` (4,) bool sides hold one circle fitted to the whole cross-section
-    (:func:`lying_cylinder_circles`): its tangent stands, inwards too (the outline a
-    straddle band grew lies outside it), from −``max_reach`` out to its radius (a
-    far flank may hide more than ``max_reach``: 12.4 mm of a 94 mm cylinder)."""
+    of its :func:`flank_circles` (their vertical tangent), within 0..``max_reach``."""
     reach = np.zeros(4)
     for c in circles:
         reach[c.side] = max(reach[c.side], float(np.clip(c.reach, 0.0, max_reach)))
-    if exact is not None:
-        for c in circles:
-            if exact[c.side]:
-                reach[c.side] = float(np.clip(c.reach, -max_reach, max(max_reach, c.r)))
     return reach
 
 
@@ -191,7 +182,10 @@ def lying_cylinder_circles(points: np.ndarray, box: Box, circles: list[FlankCirc
                            ) -> tuple[list[FlankCircle], np.ndarray]:
     """``circles`` with those of each pair of opposite ``resting`` sides (one lying
     cylinder, :func:`resting_sides`) replaced by one circle resting on the belt,
-    fitted to the whole cross-section, and which sides (4,) bool got it.
+    fitted to the whole cross-section, and how far (4,) mm each side must move out to
+    its tangent (NaN for sides without one). The tangent stands inwards too (the
+    outline a straddle band grew lies outside it), and beyond :func:`curved_side_extents`'
+    limit (a far flank hid 12.4 mm of a 94 mm cylinder).
 
     Each side's circle sees only its own flank's band, out to where it turns too steep
     to be seen: a far flank's short arc came out 0.45 mm large in radius, and a 60 mm
@@ -206,9 +200,9 @@ def lying_cylinder_circles(points: np.ndarray, box: Box, circles: list[FlankCirc
     circles. ``points`` (n, 3) mm.
     """
     resting = np.asarray(resting, bool)
-    fitted = np.zeros(4, bool)
+    tangent = np.full(4, np.nan)
     if not circles:
-        return circles, fitted
+        return circles, tangent
     local = box.local(points.astype(np.float64))
     halves = np.array([box.length, box.width]) / 2.0
     out = list(circles)
@@ -238,8 +232,8 @@ def lying_cylinder_circles(points: np.ndarray, box: Box, circles: list[FlankCirc
             if c.side in (side, side + 1):
                 tc = (uc if c.side == side else -uc) - halves[axis]
                 out[k] = replace(c, tc=tc, zc=r, r=r)
-        fitted[side] = fitted[side + 1] = True
-    return out, fitted
+        tangent[side], tangent[side + 1] = uc + r - halves[axis], r - uc - halves[axis]
+    return out, tangent
 
 
 def _resting_circle(u: np.ndarray, z: np.ndarray, uc: float, r: float, iterations: int

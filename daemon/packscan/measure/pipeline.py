@@ -177,9 +177,10 @@ def measure_capture(capture: Capture, options: MeasureOptions | None = None) -> 
             circles = flank_circles(points[::thin], box)
             flank_box = box
             resting = resting_sides(circles, box)   # decided once: bounds, hollows, straddle band
-            circles, exact = lying_cylinder_circles(points[::thin], box, circles, resting)
+            circles, tangent = lying_cylinder_circles(points[::thin], box, circles, resting)
+            exact = np.isfinite(tangent)   # one lying cylinder's circle: its tangents stand
             reach, doubt, settled = belt_bounded_reach(
-                curved_side_extents(circles, exact=exact), circles, box, belt_xy, resting)
+                np.where(exact, tangent, curved_side_extents(circles)), circles, box, belt_xy, resting)
             # on 4x the circles' samples: a steep far flank shows in few pixels
             seen_to, seen_doubt, seen_flanks = silhouette_reach(
                 points[::max(1, thin // 4)], box, settled, belt_xy[::max(1, len(belt_xy) // 20_000)])

@@ -308,8 +308,9 @@ def test_a_lying_cylinder_is_one_circle_across_both_its_flanks(shape):
     box = Box(200.0, seen, height, np.array([0.0, points[:, 1].min() + seen / 2, height / 2]), np.eye(3))
     circles = flank_circles(points, box)
     resting = np.array([False, False, True, True])
-    fitted_circles, fitted = lying_cylinder_circles(points, box, circles, resting)
-    reach = curved_side_extents(fitted_circles, exact=fitted)
+    fitted_circles, tangent = lying_cylinder_circles(points, box, circles, resting)
+    fitted = np.isfinite(tangent)
+    reach = np.where(fitted, tangent, curved_side_extents(fitted_circles))
     if shape == "cylinder":
         assert list(fitted) == [False, False, True, True]
         assert box.width + reach[2] + reach[3] == pytest.approx(60.0, abs=0.05)
@@ -326,7 +327,8 @@ def test_degenerate_samples_keep_the_sides_own_circles():
     circles = [FlankCircle(2, (-50.0, 50.0), -20.0, 30.0, 30.0, 0.0),
                FlankCircle(3, (-50.0, 50.0), -20.0, 30.0, 30.0, 0.0)]
     points = np.tile([[0.0, 0.0, 60.0]], (500, 1))
-    out, fitted = lying_cylinder_circles(points, box, circles, np.array([False, False, True, True]))
+    out, tangent = lying_cylinder_circles(points, box, circles, np.array([False, False, True, True]))
+    fitted = np.isfinite(tangent)
     assert not fitted.any() and out == circles
 
 
