@@ -6,8 +6,8 @@ lost 10 mm of its length so). Glare inside the object's image is harmless (the
 footprint's holes are filled); glare on its outline is not, if the surface could
 continue under it beyond the box. :func:`glare_continuation` puts every glare pixel
 that borders the object on the plane of the object's surface beside it — where that
-surface would be, if it went on — and :func:`glare_reach` says how far beyond a box
-such continuations lie, leaving out places a camera saw as belt. The surface taken
+surface would be, if it went on — and :func:`glare_reach_per_axis` says how far beyond
+a box such continuations lie, leaving out places a camera saw as belt. The surface taken
 is the highest that borders the glare: the nearer the projector, the brighter (a
 bottle's neck top saturated, bordered by its rim and by the shoulder below it).
 """
@@ -68,16 +68,11 @@ def glare_continuation(obj: np.ndarray, saturated: np.ndarray, height: np.ndarra
     return xyz[np.all(np.isfinite(xyz), axis=1)].astype(np.float32)
 
 
-def glare_reach(glare: np.ndarray, box, belt_xy: np.ndarray, cell: float = 2.0) -> float:
-    """How far (mm) the surface under the glare (positions (g, ≥2) mm, from
-    :func:`glare_continuation`) could reach beyond the upright ``box``'s sides, not
-    counting glare positions in a ``cell`` mm cell where a camera saw the belt
-    (``belt_xy`` (k, 2) mm). 0 when it stays inside."""
-    return float(glare_reach_per_axis(glare, box, belt_xy, cell).max())
-
-
 def glare_reach_per_axis(glare: np.ndarray, box, belt_xy: np.ndarray, cell: float = 2.0) -> np.ndarray:
-    """:func:`glare_reach` beyond the length's sides and beyond the width's, (2,) mm."""
+    """How far (mm) the surface under the glare (positions (g, ≥2) mm, from
+    :func:`glare_continuation`) could reach beyond the upright ``box``'s length sides
+    and beyond its width sides, (2,), not counting glare positions in a ``cell`` mm
+    cell where a camera saw the belt (``belt_xy`` (k, 2) mm). 0 where it stays inside."""
     if len(glare) == 0:
         return np.zeros(2)
     xy = glare[:, :2].astype(np.float64)

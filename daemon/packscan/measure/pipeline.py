@@ -377,7 +377,7 @@ def _camera_area(field_, mine: np.ndarray, mine_areas: np.ndarray, hull: np.ndar
     inside = np.zeros((ny, nx), np.uint8)
     cells = ((hull.reshape(-1, 2) - field_.origin) / field_.cell).round().astype(np.int32)
     cv2.fillConvexPoly(inside, cells, 1)
-    inside = cv2.erode(inside, np.ones((3, 3), np.uint8), iterations=border_cells).astype(bool)
+    inside = interior(inside, 2 * border_cells + 1)
     whole = (inside & interior(field_.footprint)).reshape(-1)
     flat = flat_cells(mine, field_.origin, field_.cell, (ny, nx))
     outside = (flat < 0) | ~whole[flat]

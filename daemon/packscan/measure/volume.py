@@ -41,7 +41,8 @@ class HeightField:
     def footprint_centres(self) -> np.ndarray:
         """Centres (n, 2) mm of the footprint's cells, in raster order (``np.nonzero``'s)."""
         ys, xs = np.nonzero(self.footprint)
-        return np.stack([self.origin[0] + (xs + 0.5) * self.cell, self.origin[1] + (ys + 0.5) * self.cell], axis=1)
+        return np.stack([self.origin[0] + (xs + 0.5) * self.cell,
+                         self.origin[1] + (ys + 0.5) * self.cell], axis=1)
 
     def area(self) -> float:
         """Footprint area, mm²."""

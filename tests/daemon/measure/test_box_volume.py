@@ -248,7 +248,7 @@ def _overhead_view(shape=(60, 80)):
 
 def test_glare_inside_the_object_is_harmless_glare_at_its_edge_continues_its_surface():
     from packscan.measure.box import Box
-    from packscan.measure.glare import glare_continuation, glare_reach
+    from packscan.measure.glare import glare_continuation, glare_reach_per_axis
 
     normalised = _overhead_view()
     obj = np.zeros((60, 80), bool)
@@ -265,9 +265,10 @@ def test_glare_inside_the_object_is_harmless_glare_at_its_edge_continues_its_sur
     # seen from 1000 mm, a pixel at the 100 mm top covers 0.9 mm: the glare reaches 0.9·69
     assert xy[:, 0].max() == pytest.approx(0.9 * 69, abs=0.01)
     box = Box(0.9 * 50, 0.9 * 40, 100.0, np.array([0.9 * 34.5, -0.9 * 29.5, 50.0]), np.eye(3))
-    assert glare_reach(xy, box, np.zeros((0, 2), np.float32)) == pytest.approx(0.9 * 10, abs=0.5)
+    reach = glare_reach_per_axis(xy, box, np.zeros((0, 2), np.float32))
+    assert reach.max() == pytest.approx(0.9 * 10, abs=0.5)
     # where a camera saw the belt, the object does not go on
-    assert glare_reach(xy, box, xy.copy()) == 0.0
+    assert glare_reach_per_axis(xy, box, xy.copy()).max() == 0.0
 
 
 @pytest.mark.parametrize("zc, r, belt_at, moved", [
