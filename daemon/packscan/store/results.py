@@ -149,7 +149,8 @@ class ResultStore:
         if not self.spill_path.is_file():
             return
         try:
-            rows = read_spill(self.spill_path, self._next_id, self._head, self._key)
+            rows = read_spill(self.spill_path, self._next_id, self._head, self._key,
+                              stored=self._already_stored)
         except (OSError, ValueError) as err:
             kept = self.spill_path.with_name(f"{self.spill_path.stem}.rejected-{int(self._clock())}.jsonl")
             try:

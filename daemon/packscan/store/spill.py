@@ -13,7 +13,7 @@ import json
 import logging
 import os
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 from . import chain
 
@@ -46,9 +46,12 @@ def write_spill(path: Path, rows: Sequence[tuple]) -> bool:
         return False
 
 
-def read_spill(path: Path, next_id: int, head: str, key: bytes | None) -> list[tuple]:
+def read_spill(path: Path, next_id: int, head: str, key: bytes | None,
+               stored: Callable[[tuple], bool] = lambda row: False) -> list[tuple]:
     """The rows of the spill file ``path`` that continue the stored chain (ids from
-    ``next_id``, the first one's previous hash ``head``, each hash its own).
+    ``next_id``, the first one's previous hash ``head``, each hash its own). Rows before
+    ``next_id`` for which ``stored(row)`` holds (the same id and hash in the database:
+    a start that stopped while writing them in) are passed over.
 
     Raises ValueError naming the file, line and what is wrong where a line is malformed
     or does not continue the chain (the file is then left for a technician)."""
@@ -65,6 +68,8 @@ def read_spill(path: Path, next_id: int, head: str, key: bytes | None) -> list[t
             if not isinstance(row, list) or len(row) != width:
                 raise ValueError(f"{path}: line {number}: not a result row of {width} values")
             row = tuple(row)
+            if isinstance(row[0], int) and row[0] < next_id and stored(row):
+                continue
             if row[0] != next_id:
                 raise ValueError(f"{path}: line {number}: row id {row[0]!r}, expected {next_id}")
             if row[-2] != head:

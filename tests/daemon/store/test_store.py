@@ -13,7 +13,7 @@ from packscan.cli import main as cli
 from packscan.commands.results import parse_time
 from packscan.errors import PackscanError
 from packscan.plc.faults import FaultCode
-from packscan.store import DB_NAME, ResultStore
+from packscan.store import DB_NAME, ResultStore, chain
 from packscan.store.spill import SPILL_NAME
 
 
@@ -165,6 +165,21 @@ def test_results_that_cannot_even_be_spilled_go_to_the_log(tmp_path, caplog, mon
     assert not (data / SPILL_NAME).exists()
     lines = [r.getMessage() for r in caplog.records if r.levelname == "CRITICAL"]
     assert any("unstored result 2:" in line and '"plc"' in line for line in lines)
+
+
+def test_a_spill_partly_written_in_before_a_crash_is_taken_in_for_the_rest(tmp_path):
+    data = tmp_path / "data"
+    store = _one_stored_one_waiting(data)
+    first = store._conn.execute(
+        f"SELECT {', '.join(chain.COLUMNS)}, hash FROM results WHERE id = 1").fetchone()
+    store.close()
+    spill = data / SPILL_NAME
+    # the last start wrote row 1 in and stopped before it removed the file
+    spill.write_text(json.dumps(list(first)) + "\n" + spill.read_text())
+    with ResultStore(data) as again:
+        assert again.count() == 2 and again.pending == 0 and not spill.exists()
+        assert [r["part_id"] for r in again.query()] == [0, 1]
+        assert again.verify() == (True, None)
 
 
 @pytest.mark.parametrize("damage", ["not json", "wrong id", "edited"])
