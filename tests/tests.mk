@@ -2,6 +2,7 @@
 PYTEST_ARGS ?=
 .PHONY: test-python bench-python
 test-python: venv firmware-posix
+	cd $(ROOT) && $(VENV)/bin/ruff check --config daemon/pyproject.toml --quiet daemon tests
 	cd $(ROOT) && $(PY) -m pytest -c daemon/pyproject.toml --rootdir=$(ROOT) -q tests $(PYTEST_ARGS)
 
 bench-python: venv

@@ -5,11 +5,11 @@ import time
 
 import numpy as np
 
+from packscan.capture.patterns import gray_phase_sequence, with_flats
 from packscan.devices import dlpc350 as d
 from packscan.devices.camera import Frame, FrameEvent, match_frames
 from packscan.devices.projector import DLPC350Projector
 from packscan.devices.sim_projector import serve_plan
-from packscan.patterns import gray_phase_sequence, with_flats
 
 
 def timed(fn, repeat):

@@ -26,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from packscan.line import build_line, load_config
+from packscan.station.build import build_line, load_config
 from tests.system.simline import POSIX_BINARY, sim_config
 
 SUSTAINED_RATE = 120.0

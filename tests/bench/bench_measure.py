@@ -36,7 +36,7 @@ def _median_ms(fn, repeats=5):
 
 def plain_numpy_decode(images: np.ndarray, patterns) -> np.ndarray:
     """A textbook N-step decoder with hierarchical unwrapping, float64, no masks."""
-    from packscan.patterns import PhasePattern
+    from packscan.capture.patterns import PhasePattern
 
     sets: dict[float, list] = {}
     for i, p in enumerate(patterns):
@@ -64,9 +64,9 @@ def bench_decode(capture) -> None:
 
     images = capture.images["cam0"]
     ours = _median_ms(lambda: decode_capture(capture))
+    from packscan.measure.geometry import undistort_lut
     from packscan.measure.options import MeasureOptions
     from packscan.measure.points import camera_points
-    from packscan.measure.geometry import undistort_lut
 
     lut = undistort_lut(capture.projector)
     roi = _median_ms(lambda: camera_points(images, capture.patterns, capture.cameras[0],
@@ -190,8 +190,7 @@ def bench_accuracy() -> None:
 
 def bench_scaling() -> None:
     from packscan.measure.box import min_volume_box, pca_box, upright_box
-    from packscan.measure.volume import (delaunay_volume, height_field, heightfield_volume,
-                                         quadric_normals, thin_points)
+    from packscan.measure.volume import delaunay_volume, height_field, heightfield_volume, quadric_normals, thin_points
     from tests.daemon.measure.test_box_volume import box_surface
 
     rng = np.random.default_rng(1)

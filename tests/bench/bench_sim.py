@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 from packscan import sim
-from packscan.patterns import default_sequence
+from packscan.capture.patterns import default_sequence
 
 
 def _median_time(fn, repeats: int, cpu: list | None = None) -> float:

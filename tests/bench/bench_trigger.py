@@ -10,8 +10,7 @@ import time
 from pathlib import Path
 
 from packscan.devices.trigger_board import Boot, SequenceDone, TriggerBoard, TriggerConfig
-from packscan.devices.trigger_launch import FIRMWARE_ELF, POSIX_BINARY, spawn_posix_board, \
-    spawn_qemu_board
+from packscan.devices.trigger_launch import FIRMWARE_ELF, POSIX_BINARY, spawn_posix_board, spawn_qemu_board
 
 
 def _round_trips(board: TriggerBoard, repeat: int) -> tuple[float, float]:

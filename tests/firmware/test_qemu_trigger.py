@@ -19,7 +19,12 @@ import pytest
 from packscan.devices.trigger_board import Boot, Frame, SequenceDone, TriggerBoard, TriggerConfig
 from packscan.devices.trigger_launch import FIRMWARE_ELF, spawn_qemu_board
 from packscan.devices.trigger_protocol import (
-    OUT_CAMERA_A, OUT_CAMERA_B, OUT_PROJECTOR, BoardId, BoardState, DoneStatus,
+    OUT_CAMERA_A,
+    OUT_CAMERA_B,
+    OUT_PROJECTOR,
+    BoardId,
+    BoardState,
+    DoneStatus,
 )
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -1,6 +1,6 @@
 """The simulated line under injected faults, in-process, for the fault tests and the soak.
 
-The line runs inside the real service shell (:class:`packscan.service.Daemon`: config
+The line runs inside the real service shell (:class:`packscan.station.service.Daemon`: config
 load, SIGHUP reload, stop) with the firmware's posix build as the trigger board and a
 :class:`~packscan.plc.SimulatedPlc` as the line PLC, which triggers one part at a time
 as soon as READY allows (the conveyor only supplies the parts). A lightweight but
@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from packscan.inject import KINDS, FaultInjector, FaultPlan
-from packscan.line import build_line, load_config
 from packscan.plc import SimulatedPlc
-from packscan.service import Daemon
+from packscan.station.build import build_line, load_config
+from packscan.station.service import Daemon
 from packscan.store import ResultStore
 
 from .simline import sim_config

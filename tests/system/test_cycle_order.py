@@ -3,9 +3,7 @@ in order, PART_ID kept, faults become VERDICT 4 with reasons, FAULT clears by it
 import asyncio
 import random
 
-import pytest
-
-from packscan.cycle import Acquired, CycleFault, InspectionCycle
+from packscan.station.cycle import Acquired, CycleFault, InspectionCycle
 
 
 def run(coro):
@@ -71,7 +69,7 @@ def test_forced_triggers_while_busy_still_get_results_in_order():
     async def main():
         cycle, presented = make_cycle(max_in_flight=2)
         await cycle.start()
-        assert not cycle.submit(1, 1) is None
+        assert cycle.submit(1, 1) is not None
         assert cycle.submit(2, 1) is None and cycle.refused == 1  # busy: refused, counted
         await feed(cycle, range(3, 20), force=True)
         await cycle.stop()

@@ -4,7 +4,7 @@ order are unaffected. The supervisor's detection is also checked on its own."""
 from types import SimpleNamespace
 
 from packscan.plc.faults import ActiveFaults, FaultCode
-from packscan.supervision import Supervisor, WallClock
+from packscan.station.supervision import Supervisor, WallClock
 
 from .faultline import one_fault
 

@@ -4,9 +4,7 @@ the contract's handshake. Bounded: a few parts, generous timeouts, no timing ass
 import asyncio
 import math
 
-import pytest
-
-from packscan.line import build_line, load_config
+from packscan.station.build import build_line, load_config
 
 from .contract_plc import CONTROL, FLOAT_TEST, HEARTBEAT, ContractPlc
 from .simline import need_posix_board, need_qemu, run, sim_config

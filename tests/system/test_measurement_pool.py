@@ -7,11 +7,11 @@ import signal
 
 import pytest
 
-from packscan.cycle import CycleFault
 from packscan.measure import MeasureOptions
 from packscan.plc.faults import FaultCode
 from packscan.sim import default_rig, render_capture, scene_by_name
-from packscan.workers import MeasurementPool
+from packscan.station.cycle import CycleFault
+from packscan.station.workers import MeasurementPool
 
 
 @pytest.fixture(scope="module")

@@ -2,9 +2,9 @@
 VERDICT 4 results carry their reasons."""
 import math
 
-from packscan.cycle import PartResult, Trigger
-from packscan.line import plc_result
-from packscan.recording import result_record
+from packscan.station.cycle import PartResult, Trigger
+from packscan.station.line import plc_result
+from packscan.station.recording import result_record
 
 MEASUREMENT = {"box": {"length": 240.0, "width": 160.0, "height": 130.0, "volume": 4992000.0},
                "volume": 4990000.0}

@@ -10,7 +10,7 @@ import socket
 import pytest
 
 from packscan.config.schema import ConfigError
-from packscan.service import Daemon, SystemdNotifier, setup_logging, watchdog_loop
+from packscan.station.service import Daemon, SystemdNotifier, setup_logging, watchdog_loop
 
 
 @pytest.fixture

@@ -13,9 +13,9 @@ import numpy as np
 
 from packscan.calibrate import Calibration, write_calibration
 from packscan.calibrate.calibration import CalibrationLimits
-from packscan.line import build_line, load_config
 from packscan.plc.registers import Control, VerifyState, address
 from packscan.sim import rig_from_config
+from packscan.station.build import build_line, load_config
 
 from .contract_plc import CONTROL, FAULT_CODE, TRIGGER_ENABLE, ContractPlc
 from .simline import need_posix_board, run, sim_config

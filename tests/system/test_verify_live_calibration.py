@@ -12,8 +12,8 @@ import pytest
 from packscan.calibrate import read_calibration
 from packscan.cli import main
 from packscan.commands.calibrate import errors_vs_truth
-from packscan.line import build_line, load_config
 from packscan.sim import rig_from_config
+from packscan.station.build import build_line, load_config
 
 from .simline import need_posix_board, run, sim_config
 

@@ -12,15 +12,22 @@ Public API:
   :func:`verification_state` (``ok`` | ``failed`` | ``stale``)
 - :data:`CALIBRATION_SCHEMA`, :data:`VERIFY_SCHEMA` (appliance config tables)
 """
-from .calibration import (FORMAT, Calibration, CalibrationError, CalibrationLimits,
-                          apply_calibration, limit_violations, read_calibration, station_devices,
-                          write_calibration)
+from .calibration import (
+                          FORMAT,
+                          Calibration,
+                          CalibrationError,
+                          CalibrationLimits,
+                          apply_calibration,
+                          limit_violations,
+                          read_calibration,
+                          station_devices,
+                          write_calibration,
+)
 from .config import CALIBRATION_SCHEMA, VERIFY_SCHEMA
 from .pipeline import CalibrationRun, CalibrationSettings, calibrate_captures
 from .sequence import calibration_sequence
 from .target import TARGET_SCHEMA, CircleGridTarget, detect_target, target_from_config
-from .verify import (VerificationResult, check_reference_box, read_record, verification_state,
-                     write_record)
+from .verify import VerificationResult, check_reference_box, read_record, verification_state, write_record
 
 __all__ = [
     "CALIBRATION_SCHEMA", "FORMAT", "TARGET_SCHEMA", "VERIFY_SCHEMA", "Calibration",

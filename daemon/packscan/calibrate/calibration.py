@@ -29,7 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..capture import FORMAT as CAPTURE_FORMAT, Camera, Capture, CaptureError, Projector, _Checker
+from ..capture import FORMAT as CAPTURE_FORMAT
+from ..capture import Camera, Capture, CaptureError, JsonChecker, Projector
 from ..errors import PackscanError
 
 FORMAT = "packscan-calibration/1"
@@ -179,15 +180,9 @@ def read_calibration(path: str | os.PathLike) -> Calibration:
     if fmt != FORMAT:
         raise CalibrationError(f"{file}: format: must be {FORMAT!r} (or {CAPTURE_FORMAT!r}), "
                                f"got {fmt!r}")
-    check = _Checker(file)
+    check = JsonChecker(file)
     try:
-        if not isinstance(doc.get("projector"), dict):
-            check.fail("projector", "missing")
-        projector = check.device(doc["projector"], "projector", True, Projector)
-        gamma = doc["projector"].get("gamma", 1.0)
-        if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not 0.1 <= gamma <= 10:
-            check.fail("projector.gamma", f"must be a number in 0.1..10, got {gamma!r}")
-        projector.gamma = float(gamma)
+        projector = check.projector(doc, True)
         raw = doc.get("cameras")
         if not isinstance(raw, list) or not raw:
             check.fail("cameras", "must be a non-empty list")

@@ -13,15 +13,14 @@ import cv2
 import numpy as np
 
 from ..capture import Camera, Capture, Projector
+from ..capture.patterns import group_patterns
 from ..errors import PackscanError
 from ..measure.decode import decode_camera
 from ..measure.geometry import camera_rays, normalised_map, triangulate_plane, triangulate_uv, undistort_lut
 from ..measure.options import MeasureOptions
-from ..patterns import group_patterns
 from .calibration import Calibration
 from .features import board_mask, projector_points
-from .solve import (DevicesSolution, PoseObservation, belt_frame, calibrate_devices,
-                    fit_belt_plane)
+from .solve import DevicesSolution, PoseObservation, belt_frame, calibrate_devices, fit_belt_plane
 from .target import CircleGridTarget, detect_target, dot_radius_px, lit_mask, perspective_bias
 
 BELT_STEP_PX = 3  # belt pixels used for the plane fit: every 3rd row and column

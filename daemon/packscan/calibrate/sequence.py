@@ -1,10 +1,10 @@
 """The pattern sequence of a calibration pose: both projector axes, so every target
-feature gets both projector coordinates (built from :mod:`packscan.patterns` only)."""
+feature gets both projector coordinates (built from :mod:`packscan.capture.patterns` only)."""
 from __future__ import annotations
 
 import math
 
-from ..patterns import Pattern, hierarchical_sequence, with_flats
+from ..capture.patterns import Pattern, hierarchical_sequence, with_flats
 
 FINE_PERIOD_PX = 12.0
 

@@ -143,8 +143,10 @@ def write_outputs(args, run_, cfg: dict, truth=None) -> int:
 def live_run(args):
     """``--live``: (the config's ``[calibration]`` table, the calibration run) from
     captures acquired through the devices of ``--config``."""
+    from ..calibrate import calibration_sequence
+    from ..calibrate.live import calibrate_live, prompt_technician, uncalibrated_devices
     from ..config.appliance import load_appliance
-    from ..live_calibration import calibrate_live
+    from ..station.build import open_acquisition, projector_size, simulated_devices
 
     if not args.config:
         raise PackscanError("calibrate --live: give the appliance config with --config FILE")
@@ -155,7 +157,24 @@ def live_run(args):
     if args.pose_count is not None and not minimum <= args.pose_count <= 100:
         raise PackscanError(f"calibrate --pose-count: {args.pose_count} is out of range "
                             f"{minimum}..100 (calibration.min_poses = {minimum})")
-    return cfg["calibration"], calibrate_live(cfg, args.pose_count)
+    size = projector_size(cfg)
+    patterns = calibration_sequence(size)
+    devices = uncalibrated_devices(size, cfg["cameras"])
+    if cfg["appliance"]["simulated"]:
+        from ..sim.staging import target_placer
+
+        sim = simulated_devices(cfg, patterns)
+        acquisition = open_acquisition(cfg, patterns, devices, sim=sim)
+
+        def place_for(target, count):
+            return target_placer(sim.world, target, count, cfg["sim"]["seed"])
+    else:
+        acquisition = open_acquisition(cfg, patterns, devices)
+
+        def place_for(target, count):
+            return prompt_technician
+    return cfg["calibration"], calibrate_live(cfg["calibration"], acquisition, place_for,
+                                              args.pose_count)
 
 
 def errors_vs_truth(calibration, rig) -> dict:

@@ -71,7 +71,7 @@ def run_measure(args) -> int:
     result = measurement.to_json()
     result["timings_ms"]["read"] = round(read_ms, 2)
     if args.recipes is not None:
-        from ..compliance import verdict_json
+        from ..config.recipes import verdict_json
 
         result["verdict"] = verdict_json(result, args.recipes, args.sku)
     if args.cloud:

@@ -14,9 +14,9 @@ def write_projector_images(cfg: dict, out_dir: Path) -> list[Path]:
     invert). Returns the written files."""
     import cv2
 
+    from ..capture.patterns import named_sequence, pattern_to_dict
     from ..devices import dlpc350
     from ..devices.factory import plan_from_config
-    from ..patterns import named_sequence, pattern_to_dict
 
     proj = cfg["projector"]
     size = (int(proj["dmd_size"][0]), int(proj["dmd_size"][1]))

@@ -18,7 +18,7 @@ import sys
 import time
 
 from ..errors import PackscanError
-from ..plc.registers import Verdict
+from ..plc.registers import VerdictCode
 from ..store import ResultStore
 
 DEFAULT_DATA = os.environ.get("PACKSCAN_DATA", "/var/lib/packscan")
@@ -50,7 +50,7 @@ def parse_time(text: str, option: str = "--since", now: float | None = None) -> 
 
 def _verdict_name(code) -> str:
     try:
-        return Verdict(code).name.lower()
+        return VerdictCode(code).name.lower()
     except (ValueError, TypeError):
         return str(code)
 

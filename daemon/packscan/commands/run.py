@@ -14,6 +14,7 @@ import statistics
 import sys
 import time
 
+from ..capture import truth_box
 from ..config.schema import ConfigError
 
 DEFAULT_PARTS = 20
@@ -22,19 +23,6 @@ VERDICT_NAMES = {0: "none", 1: "PASS", 2: "FAIL", 3: "CHECK", 4: "NO-MEAS"}
 
 def _box(measurement: dict | None) -> dict | None:
     return (measurement or {}).get("box") if measurement else None
-
-
-def truth_box(truth: dict | None) -> dict | None:
-    """The circumscribed cuboid of the (first) object of a simulated part's truth."""
-    if not truth:
-        return None
-    if "box" in truth and isinstance(truth["box"], dict):
-        return truth["box"]
-    objects = truth.get("objects") or []
-    obj = objects[0] if objects else truth
-    if all(k in obj for k in ("length", "width", "height")):
-        return obj
-    return None
 
 
 def box_errors(result) -> tuple[float, float, float] | None:
@@ -122,8 +110,8 @@ class Summary:
 
 def _handler(args) -> int:
     from ..inject import FaultInjector, FaultPlan, injection_config
-    from ..line import build_line, load_config
-    from ..service import Daemon, setup_logging
+    from ..station.build import build_line, load_config
+    from ..station.service import Daemon, setup_logging
 
     try:
         cfg = load_config(args.config)

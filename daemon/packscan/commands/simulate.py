@@ -67,7 +67,7 @@ def _rig(args):
 def run(args) -> int:
     from .. import sim
     from ..capture import write_capture
-    from ..patterns import named_sequence
+    from ..capture.patterns import named_sequence
 
     if args.list:
         for name, desc in sim.builtin_scene_descriptions().items():

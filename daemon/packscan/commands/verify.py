@@ -67,8 +67,7 @@ def default_record(ver_cfg: dict, base: Path | None, data_dir: str) -> str | Non
 
 
 def run(args) -> int:
-    from ..calibrate import (apply_calibration, check_reference_box, read_calibration,
-                             write_record)
+    from ..calibrate import apply_calibration, check_reference_box, read_calibration, write_record
     from ..calibrate.report import verification_report, write_png
     from ..capture import read_capture
     from ..measure import measure_capture

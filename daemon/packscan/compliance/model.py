@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from . import rules
+from .reasons import PLC_VERDICT, REASONS, plc_reasons
 
 
 @dataclass(frozen=True)
@@ -139,7 +140,34 @@ class Verdict:
     size_check: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
-        """The contract's ``verdict`` object (see packscan.compliance.verdict)."""
-        from .verdict import verdict_to_json
+        """The contract's ``verdict`` object; figures rounded to 1e-6 of their unit."""
+        edition = self.edition
+        return {
+            "standard": rules.STANDARD_NAME.get(edition) if edition else None,
+            "edition": edition,
+            "rules": rules.RULES_NAME.get(edition) if edition else None,
+            "formula": rules.formula(edition) if edition else None,
+            "sku": self.sku,
+            "recipe_index": self.recipe_index,
+            "category": self.category,
+            "result": self.result,
+            "void_ratio": _rounded(self.void_ratio),
+            "limit": _rounded(self.limit),
+            "limit_basis": self.limit_basis,
+            "uncertainty": _rounded(self.uncertainty),
+            "guard_band": self.guard_band,
+            "dimension_errors": self.figures.get("dimension_errors"),
+            "void_check": self.void_check,
+            "plot_ratio": _rounded(self.plot_ratio),
+            "layers": self.layers,
+            "size_check": self.size_check,
+            "figures": self.figures,
+            "reasons": list(self.reasons),
+            "notes": list(self.notes) + [REASONS[c][1] for c in self.reasons],
+            "plc_verdict": PLC_VERDICT[self.result],
+            "plc_reasons": plc_reasons(self.reasons),
+        }
 
-        return verdict_to_json(self)
+
+def _rounded(x: float | None, digits: int = 6) -> float | None:
+    return None if x is None else round(x, digits)

@@ -9,10 +9,10 @@ Bit 0 is set whenever the void ratio is why the package is not a pass: over the 
 """
 from __future__ import annotations
 
-from ..plc_codes import Reason, Verdict
+from .codes import Reason, VerdictCode
 
-PLC_VERDICT = {"pass": int(Verdict.PASS), "fail": int(Verdict.FAIL),
-               "indeterminate": int(Verdict.INDETERMINATE), "invalid": int(Verdict.NO_MEASUREMENT)}
+PLC_VERDICT = {"pass": int(VerdictCode.PASS), "fail": int(VerdictCode.FAIL),
+               "indeterminate": int(VerdictCode.INDETERMINATE), "invalid": int(VerdictCode.NO_MEASUREMENT)}
 
 #: reason code -> (VERDICT_REASONS bit, text)
 REASONS = {

@@ -13,7 +13,6 @@ import math
 
 from . import rules
 from .model import BoxFigures, BoxUncertainty, JudgeOptions, Product, Recipe, Verdict
-from .reasons import PLC_VERDICT, REASONS, plc_reasons
 
 #: X is compared with the limit after removing floating-point noise at this scale
 #: (percentage points), so that a package computed to be exactly on the limit passes.
@@ -207,37 +206,3 @@ def judge(recipe: Recipe, box: BoxFigures, uncertainty: BoxUncertainty | None,
     else:
         v.result = "pass"
     return v
-
-
-def _r(x: float | None, digits: int = 6) -> float | None:
-    return None if x is None else round(x, digits)
-
-
-def verdict_to_json(v: Verdict) -> dict:
-    """The contract's ``verdict`` object; figures rounded to 1e-6 of their unit."""
-    edition = v.edition
-    return {
-        "standard": rules.STANDARD_NAME.get(edition) if edition else None,
-        "edition": edition,
-        "rules": rules.RULES_NAME.get(edition) if edition else None,
-        "formula": rules.formula(edition) if edition else None,
-        "sku": v.sku,
-        "recipe_index": v.recipe_index,
-        "category": v.category,
-        "result": v.result,
-        "void_ratio": _r(v.void_ratio),
-        "limit": _r(v.limit),
-        "limit_basis": v.limit_basis,
-        "uncertainty": _r(v.uncertainty),
-        "guard_band": v.guard_band,
-        "dimension_errors": v.figures.get("dimension_errors"),
-        "void_check": v.void_check,
-        "plot_ratio": _r(v.plot_ratio),
-        "layers": v.layers,
-        "size_check": v.size_check,
-        "figures": v.figures,
-        "reasons": list(v.reasons),
-        "notes": list(v.notes) + [REASONS[c][1] for c in v.reasons],
-        "plc_verdict": PLC_VERDICT[v.result],
-        "plc_reasons": plc_reasons(v.reasons),
-    }

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ..patterns import SEQUENCES
+from ..capture.patterns import SEQUENCES
 from .schema import ConfigError, Key, Section, parse_toml, validate
 
 # ------------------------------------------------------------------ the daemon's own
@@ -45,7 +45,7 @@ TRIGGER_BOARD_SCHEMA = Section({
 }, doc="the trigger board (firmware) link", optional=True)
 
 SEQUENCE_SCHEMA = Section({
-    "name": Key("str", "hierarchical", "the projected pattern sequence (packscan.patterns): "
+    "name": Key("str", "hierarchical", "the projected pattern sequence (packscan.capture.patterns): "
                 "hierarchical (4-step phase at three periods + white + black), gray (phase + "
                 "complementary Gray code + flats) or heterodyne (three close periods + flats)",
                 choices=tuple(SEQUENCES)),

@@ -16,6 +16,7 @@ from datetime import datetime
 from pathlib import Path
 
 from ..compliance import rules
+from ..compliance.measurement import judge_measurement
 from ..compliance.model import JudgeOptions, Product, Recipe, SizeRange
 from ..errors import PackscanError
 from .schema import ConfigError, Key, ListOf, MapOf, Section, parse_toml, validate
@@ -252,3 +253,12 @@ def teach_v0(path: str | os.PathLike, sku: str, v0_mm3: float, u_v0_mm3: float |
         Path(tmp).unlink(missing_ok=True)
         raise
     return product
+
+
+def verdict_json(measurement_json: dict, recipes_path: str, sku: str) -> dict:
+    """The contract's ``verdict`` object for a ``packscan-measurement/1`` dict, judged
+    with recipe ``sku`` of the recipes file ``recipes_path``. A malformed recipes file or
+    an unknown SKU raises a one-line :class:`~packscan.errors.PackscanError`."""
+    book = load_recipes(recipes_path)
+    recipe = book.by_sku(sku)
+    return judge_measurement(measurement_json, recipe, book.options).to_json()

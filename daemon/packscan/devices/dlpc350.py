@@ -12,7 +12,7 @@ plus the data; in a reply the data only. Numbers inside ``data`` are little-endi
 
 Also here: the pattern-LUT entry word, the validation and status bits, the minimum
 exposure per bit depth, and :func:`plan_sequence`, which maps the product's pattern
-sequence (``packscan.patterns`` objects) onto the projector's stored-pattern flash
+sequence (``packscan.capture.patterns`` objects) onto the projector's stored-pattern flash
 images, image LUT and pattern LUT.
 """
 from __future__ import annotations
@@ -23,8 +23,8 @@ from typing import Sequence
 
 import numpy as np
 
+from ..capture.patterns import FlatPattern, GrayPattern, Pattern, PhasePattern, pattern_values
 from ..errors import PackscanError
-from ..patterns import FlatPattern, GrayPattern, Pattern, PhasePattern, pattern_values
 
 # ----------------------------------------------------------------------- commands
 CMD_GET_VERSION = 0x0205

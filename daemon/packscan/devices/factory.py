@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from ..patterns import Pattern
+from ..capture.patterns import Pattern
 from . import dlpc350 as d
 from .camera import Camera, CameraError
 from .projector import DLPC350Projector, ProjectorError

@@ -13,9 +13,9 @@ import struct
 import time
 from typing import Sequence
 
+from ..capture.patterns import Pattern
 from ..config.schema import Key, Section
 from ..errors import PackscanError
-from ..patterns import Pattern
 from . import dlpc350 as d
 from .projector_link import TYPE_REPLY, LinkError, SerialLink
 

@@ -17,7 +17,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..patterns import FlatPattern, Pattern
+from ..capture.patterns import FlatPattern, Pattern
 from .camera import Camera, CameraError, Frame, host_time_us
 
 Renderer = Callable[[int, Pattern], np.ndarray]

@@ -19,10 +19,19 @@ import struct
 import threading
 import tty
 from dataclasses import dataclass
-from ..patterns import FlatPattern, GrayPattern, Pattern, PhasePattern
+
+from ..capture.patterns import FlatPattern, GrayPattern, Pattern, PhasePattern
 from . import dlpc350 as d
-from .projector_link import (HOST_TYPES, TYPE_BRIDGE_ERROR, TYPE_COMMAND, TYPE_FORWARDED,
-                             TYPE_REPLY, FrameDecoder, FrameFault, encode_frame)
+from .projector_link import (
+    HOST_TYPES,
+    TYPE_BRIDGE_ERROR,
+    TYPE_COMMAND,
+    TYPE_FORWARDED,
+    TYPE_REPLY,
+    FrameDecoder,
+    FrameFault,
+    encode_frame,
+)
 
 _CONFIG_COMMANDS = {d.CMD_DISPLAY_MODE, d.CMD_PATTERN_SOURCE, d.CMD_TRIGGER_MODE,
                     d.CMD_EXPOSURE_PERIOD, d.CMD_LUT_CONFIG, d.CMD_MAILBOX_CONTROL,

@@ -1,6 +1,6 @@
 """Faults injected into a running simulated line, each through the real code path.
 
-:class:`FaultInjector` attaches to a built :class:`~packscan.line.Line` (before it
+:class:`FaultInjector` attaches to a built :class:`~packscan.station.line.Line` (before it
 starts) and, at the start of each part's acquisition, may start one fault of its
 :class:`~.plan.FaultPlan`. How each kind is applied — always below the daemon, so the
 daemon's own detection and recovery are what is tested:
@@ -41,7 +41,7 @@ from ..devices import trigger_protocol as tp
 from ..devices.camera import DeviceLost
 from ..devices.trigger_board import TriggerBoardError
 from ..errors import PackscanError
-from ..supervision import WallClock
+from ..station.supervision import WallClock
 from .plan import KINDS, FaultPlan
 
 log = logging.getLogger("packscan.inject")

@@ -1,7 +1,7 @@
 """Fringe images to absolute projector coordinates (pure, vectorised).
 
-Wrapped phases come from :func:`packscan.patterns.wrapped_phase` and Gray codes from
-:func:`packscan.patterns.gray_decode` — the contract's formulas live there only. This
+Wrapped phases come from :func:`packscan.capture.patterns.wrapped_phase` and Gray codes from
+:func:`packscan.capture.patterns.gray_decode` — the contract's formulas live there only. This
 module adds the masks (modulation, saturation, shadow) and the fringe order by the
 contract's three schemes: hierarchical multi-period, Gray code + phase (plain or
 complementary) and heterodyne (beat periods).
@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..capture.patterns import GraySet, Pattern, PhaseSet, beat_period, gray_decode, group_patterns, wrapped_phase
 from ..errors import PackscanError
-from ..patterns import GraySet, PhaseSet, Pattern, beat_period, gray_decode, group_patterns, wrapped_phase
 from .options import MeasureOptions
 
 TWO_PI = np.float32(2.0 * np.pi)

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..errors import PackscanError
+
 
 @dataclass(frozen=True)
 class MeasureOptions:
@@ -94,6 +96,12 @@ class MeasureOptions:
     calibration_mm: float = 0.05
     """Standard uncertainty of a point from the calibration, mm (offset part)."""
 
+    @classmethod
+    def from_table(cls, table: dict) -> "MeasureOptions":
+        """The options of a config's ``[measure.options]`` table (validated by the
+        config schema: its keys are this class's fields)."""
+        return cls(**table)
+
 
 CHOICES = {"height_model": ("triangulation", "reference_plane"),
            "volume_method": ("auto", "heightfield", "delaunay")}
@@ -102,8 +110,6 @@ CHOICES = {"height_model": ("triangulation", "reference_plane"),
 def check_options(options: MeasureOptions) -> None:
     """Raise a one-line :class:`~packscan.errors.PackscanError` for an option value
     outside its choices or a non-positive size."""
-    from ..errors import PackscanError
-
     for key, allowed in CHOICES.items():
         value = getattr(options, key)
         if value not in allowed:

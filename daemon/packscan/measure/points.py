@@ -11,11 +11,21 @@ import cv2
 import numpy as np
 
 from ..capture import Camera, Projector
-from ..patterns import Pattern
+from ..capture.patterns import Pattern
 from .decode import AxisDecode, decode_camera
-from .geometry import (UndistortLut, camera_rays, column_max, column_min, normalised_map,
-                       reference_plane_model, triangulate_plane, triangulate_reference_plane,
-                       triangulate_uv, undistort, undistort_lut)
+from .geometry import (
+    UndistortLut,
+    camera_rays,
+    column_max,
+    column_min,
+    normalised_map,
+    reference_plane_model,
+    triangulate_plane,
+    triangulate_reference_plane,
+    triangulate_uv,
+    undistort,
+    undistort_lut,
+)
 from .glare import glare_continuation
 from .options import MeasureOptions
 

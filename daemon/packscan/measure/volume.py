@@ -10,8 +10,7 @@ from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from .flanks import side_frame
 from .geometry import column_max, column_mean, column_min
-from .segment import (fill_holes, flat_cells, footprint_indices, interior, nearest_set_cell,
-                      occupied_cells)
+from .segment import fill_holes, flat_cells, footprint_indices, interior, nearest_set_cell, occupied_cells
 
 
 @dataclass(frozen=True)

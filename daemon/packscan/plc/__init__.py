@@ -16,10 +16,10 @@ What the rest of the daemon uses (each explained in its module):
 from .config import PLC_SCHEMA, PlcConfig
 from .faults import ActiveFaults, FaultCode
 from .handshake import Counters, Handshake, PlcResult
-from .registers import Control, Reason, Status, Verdict
+from .registers import Control, Reason, Status, VerdictCode
 from .server import PlcServer
 from .simclient import PlcReading, SimulatedPlc
 
 __all__ = ["PLC_SCHEMA", "PlcConfig", "PlcServer", "PlcResult", "SimulatedPlc",
            "PlcReading", "Handshake", "Counters", "FaultCode", "ActiveFaults",
-           "Status", "Control", "Reason", "Verdict"]
+           "Status", "Control", "Reason", "VerdictCode"]

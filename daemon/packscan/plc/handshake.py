@@ -37,7 +37,7 @@ from dataclasses import dataclass, fields, replace
 from typing import Callable
 
 from .faults import FaultCode
-from .registers import CONTROL_MASK, RESULT_FIELDS, Control, Reason, Status, Verdict
+from .registers import CONTROL_MASK, RESULT_FIELDS, Control, Reason, Status, VerdictCode
 
 NAN = math.nan
 
@@ -72,15 +72,15 @@ class PlcResult:
     def no_measurement(cls, part_id: int, recipe_index: int, reasons: int,
                        **kw) -> "PlcResult":
         """The fail-safe result of a part that could not be measured (VERDICT 4)."""
-        return cls(verdict=Verdict.NO_MEASUREMENT, reasons=int(reasons) or Reason.DEVICE_FAULT,
+        return cls(verdict=VerdictCode.NO_MEASUREMENT, reasons=int(reasons) or Reason.DEVICE_FAULT,
                    part_id=part_id, recipe_index=recipe_index, **kw)
 
     def fail_safe(self) -> "PlcResult":
         """This result, downgraded to VERDICT 4 when it cannot be trusted."""
-        judged = self.verdict in (Verdict.PASS, Verdict.FAIL, Verdict.INDETERMINATE)
-        if self.verdict == Verdict.NO_MEASUREMENT or (judged and math.isfinite(self.void_ratio)):
+        judged = self.verdict in (VerdictCode.PASS, VerdictCode.FAIL, VerdictCode.INDETERMINATE)
+        if self.verdict == VerdictCode.NO_MEASUREMENT or (judged and math.isfinite(self.void_ratio)):
             return self
-        return replace(self, verdict=Verdict.NO_MEASUREMENT,
+        return replace(self, verdict=VerdictCode.NO_MEASUREMENT,
                        reasons=(int(self.reasons) & 0xFFFF) or int(Reason.DEVICE_FAULT))
 
     def register_values(self) -> dict[str, float]:

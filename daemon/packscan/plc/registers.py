@@ -31,7 +31,7 @@ from typing import Iterable, Mapping, Sequence
 
 from pymodbus.client.mixin import ModbusClientMixin
 
-from ..plc_codes import Reason, Verdict  # noqa: F401  (part of the register map's API)
+from ..compliance.codes import Reason, VerdictCode  # noqa: F401  (part of the register map's API)
 
 PROTOCOL = "packscan-plc/1"
 STATUS_BASE = 0
@@ -154,7 +154,7 @@ def _bits(flags: type[enum.IntFlag]) -> tuple[Bit, ...]:
 
 
 def _verdict_meaning() -> str:
-    return " · ".join(f"{int(v)} {v.name.lower().replace('_', ' ')}" for v in Verdict) + \
+    return " · ".join(f"{int(v)} {v.name.lower().replace('_', ' ')}" for v in VerdictCode) + \
         " (3: within the measurement uncertainty of the limit, check by hand; " \
         "the PLC must treat 2, 3 and 4 as reject)"
 

@@ -57,8 +57,7 @@ from pymodbus.simulator import DataType, SimData, SimDevice
 from ..errors import PackscanError
 from .config import PlcConfig
 from .handshake import Counters, Handshake, PlcResult
-from .registers import (CONTROL_BASE, CONTROL_COUNT, CONTROL_MASK, STATUS_BASE,
-                        STATUS_COUNT, encode_status)
+from .registers import CONTROL_BASE, CONTROL_COUNT, CONTROL_MASK, STATUS_BASE, STATUS_COUNT, encode_status
 
 log = logging.getLogger("packscan.plc")
 ALLOWED_FUNCTION_CODES = frozenset({3, 4, 6, 16})

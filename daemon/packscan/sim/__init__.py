@@ -10,14 +10,12 @@ Public API (used by the daemon's simulated devices, the measurement tests and
   :class:`Scene`, :class:`Placement`, :func:`product`, :func:`product_from_dict`
 - :class:`Conveyor`, :data:`CONVEYOR_SCHEMA`, :func:`conveyor_from_config`
 """
-from ..patterns import default_sequence, named_sequence
+from ..capture.patterns import default_sequence, named_sequence
 from .conveyor import CONVEYOR_SCHEMA, Conveyor, Part, PhotoEyeEvent, conveyor_from_config
 from .products import PRODUCT_TYPES, Placement, Product, product, product_from_dict
 from .render import PixelGeometry, SceneRenderer, render_capture, render_moving_capture
-from .rig import (RIG_SCHEMA, Optics, Rig, build_rig, default_rig, perturbed_rig,
-                  rig_from_capture, rig_from_config)
-from .scene import (Board, Scene, builtin_scene_descriptions, builtin_scene_names, random_scene,
-                    scene_by_name)
+from .rig import RIG_SCHEMA, Optics, Rig, build_rig, default_rig, perturbed_rig, rig_from_capture, rig_from_config
+from .scene import Board, Scene, builtin_scene_descriptions, builtin_scene_names, random_scene, scene_by_name
 
 __all__ = [
     "Board", "CONVEYOR_SCHEMA", "Conveyor", "Part", "PhotoEyeEvent", "conveyor_from_config",

@@ -27,9 +27,19 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from ..capture import Capture
-from ..patterns import FlatPattern, Pattern, default_sequence, pattern_values
-from .cast import (PROFILE_MARGIN_PX, PROFILE_RATE, PROFILE_START, SIGMA0, SIGMA_LEVELS,
-                   SIGMA_STEP, PixelGeometry, build_raycaster, cast_pose, profile_map)
+from ..capture.patterns import FlatPattern, Pattern, default_sequence, pattern_values
+from .cast import (
+    PROFILE_MARGIN_PX,
+    PROFILE_RATE,
+    PROFILE_START,
+    SIGMA0,
+    SIGMA_LEVELS,
+    SIGMA_STEP,
+    PixelGeometry,
+    build_raycaster,
+    cast_pose,
+    profile_map,
+)
 from .rig import Rig
 from .scene import Scene
 
@@ -145,7 +155,7 @@ def _profile_table(pattern: Pattern, projector_size: tuple[int, int], gamma: flo
 def render_capture(scene: Scene, rig: Rig, patterns: list[Pattern] | None = None,
                    seed: int = 0, calibration: Rig | None = None) -> Capture:
     """A complete capture of ``scene``: every camera's images for ``patterns`` (default:
-    :func:`~packscan.patterns.default_sequence` of the projector), the scene's truth,
+    :func:`~packscan.capture.patterns.default_sequence` of the projector), the scene's truth,
     and the rig's true calibration — or ``calibration``'s devices (e.g.
     :func:`~packscan.sim.rig.perturbed_rig`: what a real calibration would report)."""
     if patterns is None:

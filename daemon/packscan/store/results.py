@@ -55,7 +55,7 @@ DB_NAME = "results.sqlite3"
 _KNOWN = {"time", "part_id", "sequence", "recipe", "recipe_index", "verdict", "reasons",
           "figures", "cycle_ms", "device_state", "fault_code", "source"}
 _JSON_COLUMNS = ("reasons", "figures", "device_state", "extra")
-_SCHEMA = f"""
+_SCHEMA = """
 CREATE TABLE IF NOT EXISTS results (
   id INTEGER PRIMARY KEY, time_unix REAL NOT NULL, time_utc TEXT NOT NULL,
   part_id INTEGER, sequence INTEGER, recipe TEXT, recipe_index INTEGER, verdict INTEGER,

@@ -10,8 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from packscan.calibrate import (CircleGridTarget, apply_calibration, check_reference_box,
-                                read_calibration)
+from packscan.calibrate import CircleGridTarget, apply_calibration, check_reference_box, read_calibration
 from packscan.capture import read_capture, write_capture
 from packscan.cli import main
 from packscan.commands.calibrate import errors_vs_truth, simulated_captures

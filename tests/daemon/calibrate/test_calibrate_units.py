@@ -6,10 +6,21 @@ from datetime import datetime, timedelta, timezone
 import numpy as np
 import pytest
 
-from packscan.calibrate import (CALIBRATION_SCHEMA, VERIFY_SCHEMA, Calibration, CalibrationError,
-                                CalibrationLimits, CircleGridTarget, apply_calibration,
-                                check_reference_box, read_calibration, read_record,
-                                verification_state, write_calibration, write_record)
+from packscan.calibrate import (
+    CALIBRATION_SCHEMA,
+    VERIFY_SCHEMA,
+    Calibration,
+    CalibrationError,
+    CalibrationLimits,
+    CircleGridTarget,
+    apply_calibration,
+    check_reference_box,
+    read_calibration,
+    read_record,
+    verification_state,
+    write_calibration,
+    write_record,
+)
 from packscan.calibrate.solve import PoseObservation, belt_frame, calibrate_devices, fit_belt_plane
 from packscan.calibrate.target import perspective_bias
 from packscan.config.schema import validate
@@ -160,7 +171,7 @@ def test_bad_calibration_files_give_one_line_errors(tmp_path, doc, message):
 
 def test_apply_calibration_checks_names_and_sizes():
     from packscan.capture import Camera, Capture
-    from packscan.patterns import FlatPattern
+    from packscan.capture.patterns import FlatPattern
 
     rig = default_rig(1)
     cal = _calibration()
@@ -248,7 +259,7 @@ def test_limits_from_a_config_file_refuse_a_calibration(tmp_path):
 def test_belt_points_from_u_only_and_both_axes(axes):
     from packscan.calibrate import calibration_sequence
     from packscan.calibrate.pipeline import belt_points
-    from packscan.patterns import default_sequence
+    from packscan.capture.patterns import default_sequence
     from packscan.sim import render_capture, scene_by_name
 
     rig = default_rig(1).scaled_cameras(0.25)

@@ -1,4 +1,4 @@
-"""The daemon's self-check gate (packscan.verification) with a stand-in line: which
+"""The daemon's self-check gate (packscan.station.selfcheck) with a stand-in line: which
 record gives which VERIFY_STATE, FAULT_CODE and verdict; no devices involved."""
 import json
 from datetime import datetime, timedelta, timezone
@@ -8,7 +8,7 @@ import pytest
 from packscan.calibrate import check_reference_box, write_record
 from packscan.plc.faults import FaultCode
 from packscan.plc.registers import VerifyState
-from packscan.verification import StationVerifier, record_path
+from packscan.station.selfcheck import StationVerifier, record_path
 
 NOW = datetime(2026, 12, 12, 12, 0, tzinfo=timezone.utc)
 

@@ -5,8 +5,7 @@ import math
 
 import pytest
 
-from packscan.compliance import (JudgeOptions, SizeRange, guard_band_decision, judge,
-                                 plc_reasons)
+from packscan.compliance import JudgeOptions, SizeRange, guard_band_decision, judge, plc_reasons
 
 GUARDED = JudgeOptions(guard_band=True)
 PLAIN = JudgeOptions(guard_band=False)

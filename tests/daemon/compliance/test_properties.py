@@ -3,10 +3,19 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from packscan.compliance import (BoxFigures, BoxUncertainty, JudgeOptions, Product,
-                                 guard_band_decision, judge, void_ratio_2009, void_ratio_2021)
+from packscan.compliance import (
+    BoxFigures,
+    BoxUncertainty,
+    JudgeOptions,
+    Product,
+    guard_band_decision,
+    judge,
+    void_ratio_2009,
+    void_ratio_2021,
+)
 
 dims = st.floats(min_value=10.0, max_value=1000.0, allow_nan=False)
 volumes = st.floats(min_value=1e3, max_value=1e9, allow_nan=False)

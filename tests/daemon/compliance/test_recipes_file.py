@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from packscan.compliance import BoxFigures, BoxUncertainty, judge, verdict_json
-from packscan.config.recipes import load_recipes
+from packscan.compliance import BoxFigures, BoxUncertainty, judge
+from packscan.config.recipes import load_recipes, verdict_json
 from packscan.config.schema import ConfigError
 from packscan.errors import PackscanError
 

@@ -3,8 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from packscan.compliance import JudgeOptions, Product, judge, void_ratio_2021
-from packscan.compliance import rules
+from packscan.compliance import JudgeOptions, Product, judge, rules, void_ratio_2021
 
 PLAIN = JudgeOptions(guard_band=False)
 

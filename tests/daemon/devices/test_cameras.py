@@ -2,15 +2,15 @@
 import numpy as np
 import pytest
 
-from packscan.capture import Camera as CaptureCamera, Capture, Projector, write_capture
+from packscan.capture import Camera as CaptureCamera
+from packscan.capture import Capture, Projector, write_capture
+from packscan.capture.patterns import FlatPattern, PhasePattern, pattern_image, phase_set, with_flats
 from packscan.config.schema import validate
 from packscan.devices import dlpc350 as d
-from packscan.devices.camera import (CAMERA_SCHEMA, Camera, CameraError, DeviceLost, FrameEvent,
-                                     match_frames)
+from packscan.devices.camera import CAMERA_SCHEMA, Camera, CameraError, DeviceLost, FrameEvent, match_frames
 from packscan.devices.replay_camera import ReplayCamera, capture_folders
 from packscan.devices.sim_camera import SimCamera, fan_out
 from packscan.devices.sim_projector import SimDLPC350, flash_from_plan
-from packscan.patterns import FlatPattern, PhasePattern, pattern_image, phase_set, with_flats
 
 SEQ = with_flats(phase_set("u", 16.0, 4))
 

@@ -3,10 +3,10 @@ import random
 
 import pytest
 
+from packscan.capture.patterns import FlatPattern, GrayPattern, PhasePattern, gray_phase_sequence, with_flats
 from packscan.devices import dlpc350 as d
 from packscan.devices import projector_link as link
 from packscan.errors import PackscanError
-from packscan.patterns import FlatPattern, GrayPattern, PhasePattern, gray_phase_sequence, with_flats
 
 
 def test_write_packet_layout():

@@ -2,6 +2,7 @@
 cameras of every kind from [[cameras]] entries."""
 import pytest
 
+from packscan.capture.patterns import gray_phase_sequence, with_flats
 from packscan.config.schema import validate
 from packscan.devices import dlpc350 as d
 from packscan.devices.camera import CAMERA_ENTRY_SCHEMA
@@ -9,7 +10,6 @@ from packscan.devices.factory import open_camera, open_projector
 from packscan.devices.projector import PROJECTOR_SCHEMA, ProjectorError
 from packscan.devices.replay_camera import ReplayCamera
 from packscan.devices.sim_camera import SimCamera
-from packscan.patterns import gray_phase_sequence, with_flats
 
 SEQ = with_flats(gray_phase_sequence("v", 1140, 64, 4))
 

@@ -8,8 +8,7 @@ import pytest
 dai = pytest.importorskip("depthai")
 
 from packscan.devices.camera import CameraError  # noqa: E402
-from packscan.devices.oak import (OakCamera, build_pipeline, frame_from_message, one_line,  # noqa: E402
-                                  trigger_control)
+from packscan.devices.oak import OakCamera, build_pipeline, frame_from_message, one_line, trigger_control  # noqa: E402
 
 
 def test_trigger_control_is_snapshot_external_trigger():

@@ -5,12 +5,12 @@ import random
 
 import pytest
 
+from packscan.capture.patterns import gray_phase_sequence, with_flats
+from packscan.config.schema import validate
 from packscan.devices import dlpc350 as d
 from packscan.devices import projector_link as link
 from packscan.devices.projector import PROJECTOR_SCHEMA, DLPC350Projector, ProjectorError
 from packscan.devices.sim_projector import SimDLPC350, SimProjectorBridge, flash_from_plan
-from packscan.config.schema import validate
-from packscan.patterns import gray_phase_sequence, with_flats
 
 SEQ = with_flats(gray_phase_sequence("u", 912, 76, 4))
 

@@ -4,10 +4,10 @@ import json
 import cv2
 import numpy as np
 
+from packscan.capture.patterns import named_sequence, pattern_values
 from packscan.commands.projector_images import write_projector_images
 from packscan.config.schema import validate
 from packscan.devices.projector import PROJECTOR_SCHEMA
-from packscan.patterns import named_sequence, pattern_values
 
 
 def test_images_and_layout(tmp_path):

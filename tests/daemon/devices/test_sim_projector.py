@@ -1,9 +1,9 @@
 """The simulated DLPC350 refuses what a real one would and plays the sequence per pulse."""
 import pytest
 
+from packscan.capture.patterns import gray_phase_sequence, with_flats
 from packscan.devices import dlpc350 as d
 from packscan.devices.sim_projector import SimDLPC350, flash_from_plan
-from packscan.patterns import gray_phase_sequence, with_flats
 
 SEQ = with_flats(gray_phase_sequence("u", 912, 76, 4, inverted_too=True))
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from packscan.patterns import FlatPattern, Pattern, pattern_values
+from packscan.capture.patterns import FlatPattern, Pattern, pattern_values
 
 
 def coordinate_field(height: int, width: int, extent: float, rng: np.random.Generator) -> np.ndarray:

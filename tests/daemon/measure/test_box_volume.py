@@ -6,12 +6,27 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from packscan.measure.box import Box, min_area_rectangle, min_volume_box, outline_disc, pca_box
-from packscan.measure.flanks import (FlankCircle, SilhouetteFlank, belt_bounded_reach,
-                                     curved_side_extents, flank_circles, lying_cylinder_circles,
-                                     resting_sides, silhouette_reach)
-from packscan.measure.volume import (HeightField, delaunay_volume, gap_correction, glare_volume,
-                                     height_field, heightfield_volume, quadric_normals,
-                                     silhouette_correction, thin_points)
+from packscan.measure.flanks import (
+    FlankCircle,
+    SilhouetteFlank,
+    belt_bounded_reach,
+    curved_side_extents,
+    flank_circles,
+    lying_cylinder_circles,
+    resting_sides,
+    silhouette_reach,
+)
+from packscan.measure.volume import (
+    HeightField,
+    delaunay_volume,
+    gap_correction,
+    glare_volume,
+    height_field,
+    heightfield_volume,
+    quadric_normals,
+    silhouette_correction,
+    thin_points,
+)
 
 RNG = np.random.default_rng(7)
 

@@ -5,15 +5,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from measure_synthetic import coordinate_field, render
 
+from packscan.capture.patterns import (
+    FlatPattern,
+    GrayPattern,
+    PhasePattern,
+    gray_phase_sequence,
+    group_patterns,
+    heterodyne_sequence,
+    hierarchical_sequence,
+    phase_set,
+    with_flats,
+    wrapped_phase,
+)
 from packscan.errors import PackscanError
 from packscan.measure.decode import decode_camera, heterodyne_chain, plan_decoding
-from packscan.measure.options import MeasureOptions
-from packscan.patterns import (FlatPattern, GrayPattern, PhasePattern, gray_phase_sequence,
-                               group_patterns, heterodyne_sequence, hierarchical_sequence,
-                               phase_set, wrapped_phase, with_flats)
-
-from measure_synthetic import coordinate_field, render
 
 SHARED = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "real"
 needs_real = pytest.mark.skipif(not SHARED.is_dir(), reason="shared real data (../shared/data/real) is absent")

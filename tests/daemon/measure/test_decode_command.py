@@ -5,12 +5,11 @@ import json
 from pathlib import Path
 
 import numpy as np
+from measure_synthetic import coordinate_field, render
 
 from packscan.capture import Camera, Capture, Projector, write_capture
+from packscan.capture.patterns import gray_phase_sequence, hierarchical_sequence
 from packscan.cli import main
-from packscan.patterns import gray_phase_sequence, hierarchical_sequence
-
-from measure_synthetic import coordinate_field, render
 
 
 def _capture(tmp_path: Path) -> Path:

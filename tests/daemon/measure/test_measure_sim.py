@@ -3,11 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from measure_scenes import capture_of
 
 from packscan.errors import PackscanError
 from packscan.measure import MeasureOptions, measure_capture
-
-from measure_scenes import SCENES, capture_of
 
 BOXES = ["box_200_yaw12", "box_200_yaw0", "box_50_yaw20", "box_450_yaw8", "box_300_yaw-35"]
 

@@ -7,7 +7,8 @@ import socket
 import struct
 
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from pymodbus.client import ModbusTcpClient
 
 from packscan.plc.registers import CONTROL_BASE, CONTROL_COUNT, CONTROL_MASK, STATUS_COUNT

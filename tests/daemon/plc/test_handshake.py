@@ -3,11 +3,12 @@ from __future__ import annotations
 
 import math
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from packscan.plc.faults import FaultCode
 from packscan.plc.handshake import Handshake, PlcResult
-from packscan.plc.registers import Control, Reason, Status, Verdict
+from packscan.plc.registers import Control, Reason, Status, VerdictCode
 
 EN, TRIG, ACK, CLR = (int(Control.TRIGGER_ENABLE), int(Control.TRIGGER),
                       int(Control.RESULT_ACK), int(Control.CLEAR_FAULT))
@@ -24,7 +25,7 @@ def armed(depth=8) -> Handshake:
     return hs
 
 
-def result(part, verdict=Verdict.PASS, **kw):
+def result(part, verdict=VerdictCode.PASS, **kw):
     return PlcResult(verdict=verdict, part_id=part, void_ratio=10.0 + part, **kw)
 
 
@@ -100,7 +101,7 @@ def test_daemon_fault_code_wins_and_fail_safe_downgrades():
     hs.daemon_fault = int(FaultCode.CAMERA_LOST)
     assert hs.status_values()["FAULT_CODE"] == 100 and hs.status_bits() & Status.FAULT
     hs.publish(PlcResult(verdict=1, part_id=5), 0.0)     # a pass without a void ratio
-    assert hs.presented.verdict == Verdict.NO_MEASUREMENT
+    assert hs.presented.verdict == VerdictCode.NO_MEASUREMENT
     assert hs.presented.reasons == Reason.DEVICE_FAULT
     assert PlcResult(verdict=9).fail_safe().verdict == 4
     assert PlcResult.no_measurement(3, 1, 0).reasons == Reason.DEVICE_FAULT

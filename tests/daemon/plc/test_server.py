@@ -11,8 +11,7 @@ from pymodbus.client import AsyncModbusTcpClient
 from pymodbus.exceptions import ModbusException
 
 from packscan.plc import PlcResult, SimulatedPlc, Status
-from packscan.plc.registers import (CONTROL_BASE, STATUS_COUNT, Control, decode_status,
-                                    registers_to_float)
+from packscan.plc.registers import CONTROL_BASE, STATUS_COUNT, Control, decode_status, registers_to_float
 
 DT = AsyncModbusTcpClient.DATATYPE
 

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from packscan.config.appliance import appliance_schema
 from packscan.config.schema import ConfigError, Section
-from packscan.line import load_config
+from packscan.station.build import load_config
 from tests.system.simline import ROOT, SIM_TOML, set_key
 
 BASE = SIM_TOML.read_text()

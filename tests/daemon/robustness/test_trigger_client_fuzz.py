@@ -3,7 +3,7 @@ replies: well-framed ones of any type, with the request's id or another, with bo
 any length, and raw junk. Every request ends within its timeout with its reply or a
 one-line TriggerBoardError — never another exception, never a hang — and nothing the
 peer sends makes a buffer grow without bound. (The codec's own fuzzing, malformed
-frames and shared vectors are in tests/daemon/test_trigger_board_protocol.py.)"""
+frames and shared vectors are in tests/daemon/devices/test_trigger_board_protocol.py.)"""
 import time
 
 from hypothesis import HealthCheck, given, settings

@@ -7,7 +7,7 @@ import pytest
 
 from packscan import sim
 from packscan.capture import FORMAT, read_capture, write_capture
-from packscan.patterns import pattern_to_dict
+from packscan.capture.patterns import pattern_to_dict
 
 
 @pytest.fixture(scope="module")

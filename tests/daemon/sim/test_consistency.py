@@ -5,10 +5,10 @@ decoder; errors are against the exact ray-cast surface of every pixel.
 """
 import numpy as np
 import pytest
+from sim_heights import world_points
 
 from packscan import sim
-from packscan.patterns import named_sequence
-from sim_heights import world_points
+from packscan.capture.patterns import named_sequence
 
 
 @pytest.fixture(scope="module")

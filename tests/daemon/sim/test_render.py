@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from packscan import sim
-from packscan.patterns import FlatPattern, PhasePattern, default_sequence, pattern_values
+from packscan.capture.patterns import FlatPattern, PhasePattern, default_sequence, pattern_values
 
 WHITE, BLACK = FlatPattern("white"), FlatPattern("black")
 

@@ -5,7 +5,7 @@ a belt (:class:`~packscan.sim.Conveyor`), the projector's controller behind its 
 bridge (:class:`~packscan.devices.sim_projector.SimDLPC350` on a pty, driven by the
 same DLPC350 driver as a real one), cameras that expose when the trigger board pulses
 (:class:`~packscan.devices.sim_camera.SimCamera`), and the light that reaches them
-(:class:`~packscan.simworld.SimWorld`, in its own process). The trigger board is the
+(:class:`~packscan.sim.world.SimWorld`, in its own process). The trigger board is the
 firmware's posix build or the ELF in QEMU; the PLC is the real Modbus server.
 
 Simplification, stated: a part is rendered where it is when it is centred under the
@@ -19,14 +19,14 @@ import logging
 import time
 from dataclasses import dataclass
 
-from .devices import dlpc350
-from .devices.projector import DLPC350Projector
-from .devices.sim_camera import SimCamera, fan_out
-from .devices.sim_projector import SimDLPC350, SimProjectorBridge, flash_from_plan
-from .sim import conveyor_from_config, rig_from_config
-from .simworld import WORLD_KEEPS, SimWorld
+from ..devices import dlpc350
+from ..devices.projector import DLPC350Projector
+from ..devices.sim_camera import SimCamera, fan_out
+from ..devices.sim_projector import SimDLPC350, SimProjectorBridge, flash_from_plan
+from . import conveyor_from_config, rig_from_config
+from .world import WORLD_KEEPS, SimWorld
 
-log = logging.getLogger("packscan.simline")
+log = logging.getLogger("packscan.sim.line")
 
 #: parts remembered behind the newest one, so that a PLC triggering late (its requests
 #: queued while the line is saturated) still finds the part it meant

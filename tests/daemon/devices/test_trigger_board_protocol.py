@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from packscan.devices import trigger_protocol as tp
 from packscan.devices.trigger_board import TriggerBoard, TriggerBoardError
 
-VECTORS = json.loads((Path(__file__).resolve().parents[1] / "vectors" /
+VECTORS = json.loads((Path(__file__).resolve().parents[2] / "vectors" /
                       "trigger_frames.json").read_text())
 BODY_TYPES = {
     "HELLO": tp.Empty, "FIRE": tp.Empty, "ABORT": tp.Empty, "STATUS": tp.Empty,

@@ -17,10 +17,10 @@ from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from ..plc.faults import FaultCode
 from .cycle import CycleFault
-from .plc.faults import FaultCode
 
-log = logging.getLogger("packscan.workers")
+log = logging.getLogger("packscan.station.workers")
 
 
 def _warm_up() -> int:
@@ -33,8 +33,8 @@ def measure_in_worker(capture, options) -> tuple[str, Any]:
     """Runs in a worker: ``("ok", measurement dict)`` or ``("not_found" | "error",
     one-line message)``. Never raises, so a worker's exception types need not pickle."""
     try:
-        from .errors import PackscanError
-        from .measure import measure_capture
+        from ..errors import PackscanError
+        from ..measure import measure_capture
 
         try:
             return "ok", measure_capture(capture, options).to_json()
@@ -45,7 +45,7 @@ def measure_in_worker(capture, options) -> tuple[str, Any]:
 
 
 def _is_not_found(err: Exception) -> bool:
-    from . import measure
+    from .. import measure
 
     cls = getattr(measure, "NoObjectError", None)
     return (cls is not None and isinstance(err, cls)) or "no object" in str(err).lower()

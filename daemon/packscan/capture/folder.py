@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import PackscanError
+from ..errors import PackscanError
 from .patterns import Pattern, group_patterns, pattern_from_dict, pattern_to_dict
 
 FORMAT = "packscan-capture/1"
@@ -88,7 +88,7 @@ class Capture:
 
 
 # --------------------------------------------------------------------------- reading
-class _Checker:
+class JsonChecker:
     """Typed look-ups into the JSON with errors that name ``file: key``."""
 
     def __init__(self, file: str):
@@ -140,6 +140,17 @@ class _Checker:
             dist = self.matrix(obj, "dist", where, (len(raw),))
         return cls(size=size, K=K, dist=dist, R=R, t=t, **extra)
 
+    def projector(self, doc: dict, calibrated: bool) -> "Projector":
+        """``doc["projector"]`` with its ``gamma`` (0.1..10, default 1)."""
+        if not isinstance(doc.get("projector"), dict):
+            self.fail("projector", "missing" if "projector" not in doc else "must be an object")
+        projector = self.device(doc["projector"], "projector", calibrated, Projector)
+        gamma = doc["projector"].get("gamma", 1.0)
+        if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not 0.1 <= gamma <= 10:
+            self.fail("projector.gamma", f"must be a number in 0.1..10, got {gamma!r}")
+        projector.gamma = float(gamma)
+        return projector
+
 
 def read_capture(path: str | os.PathLike, load_images: bool = True) -> Capture:
     """Read a capture folder (or its ``capture.json``).
@@ -151,7 +162,7 @@ def read_capture(path: str | os.PathLike, load_images: bool = True) -> Capture:
     root = path.parent if path.name == "capture.json" else path
     json_path = root / "capture.json"
     file = str(json_path)
-    check = _Checker(file)
+    check = JsonChecker(file)
     if not json_path.is_file():
         raise CaptureError(f"{file}: missing (not a capture folder)")
     try:
@@ -181,13 +192,7 @@ def read_capture(path: str | os.PathLike, load_images: bool = True) -> Capture:
     except PackscanError as err:
         raise CaptureError(f"{file}: {err}") from None
 
-    if "projector" not in doc:
-        check.fail("projector", "missing")
-    projector = check.device(doc["projector"], "projector", calibrated, Projector)
-    gamma = doc["projector"].get("gamma", 1.0)
-    if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not 0.1 <= gamma <= 10:
-        check.fail("projector.gamma", f"must be a number in 0.1..10, got {gamma!r}")
-    projector.gamma = float(gamma)
+    projector = check.projector(doc, calibrated)
 
     raw_cams = doc.get("cameras")
     if not isinstance(raw_cams, list) or not raw_cams:
@@ -333,3 +338,17 @@ def _json_default(value: Any):
     if isinstance(value, float) and not math.isfinite(value):
         return None
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def truth_box(truth: dict | None) -> dict | None:
+    """The circumscribed cuboid (``length``, ``width``, ``height`` mm, ...) of the first
+    object of a capture's optional ``truth`` (the simulator's), or None."""
+    if not truth:
+        return None
+    if "box" in truth and isinstance(truth["box"], dict):
+        return truth["box"]
+    objects = truth.get("objects") or []
+    obj = objects[0] if objects else truth
+    if all(k in obj for k in ("length", "width", "height")):
+        return obj
+    return None

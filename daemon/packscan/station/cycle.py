@@ -11,7 +11,7 @@ recipe) gets VERDICT 4 with its reasons and, for device problems, a FAULT_CODE.
 
 The event loop never runs CPU-heavy work: the heartbeat and the Modbus server stay
 responsive while parts are measured. Collaborators are injected (see
-:mod:`packscan.line`), so the cycle itself knows no device.
+:mod:`packscan.station.line`), so the cycle itself knows no device.
 """
 from __future__ import annotations
 
@@ -22,10 +22,10 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Awaitable, Callable
 
-from .compliance import PLC_VERDICT, plc_reasons
-from .plc.faults import ActiveFaults, FaultCode
+from ..compliance import PLC_VERDICT, plc_reasons
+from ..plc.faults import ActiveFaults, FaultCode
 
-log = logging.getLogger("packscan.cycle")
+log = logging.getLogger("packscan.station.cycle")
 
 VERDICT_INVALID = PLC_VERDICT["invalid"]
 

@@ -2,11 +2,24 @@
 import numpy as np
 import pytest
 
+from packscan.capture.patterns import (
+    FlatPattern,
+    GrayPattern,
+    PhasePattern,
+    beat_period,
+    gray_decode,
+    gray_encode,
+    gray_phase_sequence,
+    group_patterns,
+    hierarchical_sequence,
+    pattern_from_dict,
+    pattern_image,
+    pattern_to_dict,
+    pattern_values,
+    phase_set,
+    wrapped_phase,
+)
 from packscan.errors import PackscanError
-from packscan.patterns import (FlatPattern, GrayPattern, PhasePattern, gray_decode, gray_encode,
-                               gray_phase_sequence, group_patterns, hierarchical_sequence,
-                               pattern_from_dict, pattern_image, pattern_to_dict, pattern_values,
-                               phase_set, wrapped_phase, beat_period)
 
 
 @pytest.mark.parametrize("steps", [3, 4, 5, 12])

@@ -14,10 +14,10 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from .capture import write_capture
+from ..capture import write_capture
 from .cycle import PartResult
 
-log = logging.getLogger("packscan.recording")
+log = logging.getLogger("packscan.station.recording")
 
 REJECT_VERDICTS = (2, 3, 4)
 

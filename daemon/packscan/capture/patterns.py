@@ -18,7 +18,7 @@ from typing import Iterable, Sequence, Union
 import cv2
 import numpy as np
 
-from .errors import PackscanError
+from ..errors import PackscanError
 
 AXES = ("u", "v")
 

@@ -5,7 +5,7 @@ client. :class:`BoardPort` gives it one thread of its own that runs the cycle's
 commands (HELLO, CONFIGURE, ARM, FIRE, SIM_INPUT) and, between commands, reads the
 board's events into an asyncio queue, so the event loop never waits on the serial
 link. When the link breaks (cable pulled, board reset, pty closed), every command
-raises :class:`~packscan.acquisition.BoardLost` and the thread reopens the port
+raises :class:`~packscan.station.acquisition.BoardLost` and the thread reopens the port
 every ``reconnect_s`` until the board answers HELLO again.
 
 Where the board is (``[trigger_board] kind``): ``serial`` — a real board on ``port``;
@@ -23,11 +23,11 @@ import time
 from concurrent.futures import Future
 from typing import Callable
 
+from ..devices.trigger_board import TriggerBoard, TriggerBoardError
+from ..errors import PackscanError
 from .acquisition import BoardLost, BoardRefused
-from .devices.trigger_board import TriggerBoard, TriggerBoardError
-from .errors import PackscanError
 
-log = logging.getLogger("packscan.board")
+log = logging.getLogger("packscan.station.board")
 
 
 class LaunchedBoard:
@@ -42,7 +42,7 @@ class LaunchedBoard:
         self._resumed = False
 
     def start(self, timeout_s: float) -> str:
-        from .devices.trigger_launch import spawn_posix_board, spawn_qemu_board
+        from ..devices.trigger_launch import spawn_posix_board, spawn_qemu_board
 
         if self.kind == "posix":
             self.board = spawn_posix_board(self.image, timeout=timeout_s)

@@ -23,9 +23,9 @@ import logging
 import time
 from typing import Callable
 
-from .plc.faults import FaultCode
+from ..plc.faults import FaultCode
 
-log = logging.getLogger("packscan.supervision")
+log = logging.getLogger("packscan.station.supervision")
 
 
 class WallClock:

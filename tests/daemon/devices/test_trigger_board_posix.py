@@ -12,16 +12,32 @@ from pathlib import Path
 import pytest
 
 from packscan.devices.trigger_board import (
-    ArmSource, Boot, Fault, Frame, PartDetected, SequenceDone, TriggerBoard, TriggerBoardError,
-    TriggerBoardLinkLost, TriggerBoardRefused, TriggerConfig,
+    ArmSource,
+    Boot,
+    Fault,
+    Frame,
+    PartDetected,
+    SequenceDone,
+    TriggerBoard,
+    TriggerBoardError,
+    TriggerBoardLinkLost,
+    TriggerBoardRefused,
+    TriggerConfig,
 )
 from packscan.devices.trigger_launch import POSIX_BINARY, spawn_posix_board
 from packscan.devices.trigger_protocol import (
-    OUT_CAMERA_A, OUT_PROJECTOR, START_LEAD_US, BoardId, BoardState, DoneStatus, FaultCode,
-    MsgType, NakReason,
+    OUT_CAMERA_A,
+    OUT_PROJECTOR,
+    START_LEAD_US,
+    BoardId,
+    BoardState,
+    DoneStatus,
+    FaultCode,
+    MsgType,
+    NakReason,
 )
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 CONFIG = TriggerConfig(pattern_count=6, period_us=12000, exposure_us=5000, pre_delay_us=400,
                        post_delay_us=200, strobe_us=150, debounce_us=1000)
 

@@ -19,7 +19,7 @@ import time
 from collections import OrderedDict
 from concurrent.futures import Future, ProcessPoolExecutor
 
-log = logging.getLogger("packscan.simworld")
+log = logging.getLogger("packscan.sim.world")
 
 # ---------------------------------------------------------------- in the world process
 _RIG = None
@@ -29,14 +29,14 @@ WORLD_KEEPS = 8  # parts whose geometry the world keeps (the newest)
 
 def _world_init(rig_section: dict) -> None:
     global _RIG
-    from .sim import rig_from_config
+    from . import rig_from_config
 
     _RIG = rig_from_config(rig_section)
 
 
 def _world_prepare(key: int, scene, seed: int) -> float:
     """Cast every camera's geometry of one part; returns the seconds it took."""
-    from .sim import SceneRenderer
+    from . import SceneRenderer
 
     start = time.perf_counter()
     renderer = SceneRenderer(scene, _RIG, seed)
@@ -57,8 +57,8 @@ def _world_image(key: int, camera_index: int, pattern):
 
 def _world_warm_up() -> float:
     """Render an empty belt once, so the first part does not pay for imports and caches."""
-    from .patterns import FlatPattern
-    from .sim import Scene
+    from ..capture.patterns import FlatPattern
+    from . import Scene
 
     seconds = _world_prepare(-1, Scene("belt"), 0)
     _world_image(-1, 0, FlatPattern("white"))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from packscan.capture import Camera, Capture, CaptureError, Projector, read_capture, write_capture
-from packscan.patterns import phase_set, with_flats
+from packscan.capture.patterns import phase_set, with_flats
 
 SHARED = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "real"
 

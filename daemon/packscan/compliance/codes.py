@@ -9,7 +9,7 @@ from __future__ import annotations
 import enum
 
 
-class Verdict(enum.IntEnum):
+class VerdictCode(enum.IntEnum):
     """VERDICT (address 5). The PLC must treat everything but PASS as reject."""
 
     NONE = 0

@@ -4,7 +4,7 @@
 for one trigger, collects the board's FRAME events until SEQUENCE_DONE and every
 camera's frames, each stage with its own timeout, matches frames to events and hands
 back an in-memory :class:`~packscan.capture.Capture`. Every failure is a
-:class:`~packscan.cycle.CycleFault` with the PLC fault code of the device that failed,
+:class:`~packscan.station.cycle.CycleFault` with the PLC fault code of the device that failed,
 so the part gets VERDICT 4 and the line keeps running.
 """
 from __future__ import annotations
@@ -16,13 +16,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from .capture import Capture
+from ..capture import Capture
+from ..devices import trigger_protocol as tp
+from ..devices.camera import CameraError, FrameEvent, match_frames
+from ..plc.faults import FaultCode
 from .cycle import Acquired, CycleFault, Trigger
-from .devices import trigger_protocol as tp
-from .devices.camera import CameraError, FrameEvent, match_frames
-from .plc.faults import FaultCode
 
-log = logging.getLogger("packscan.acquisition")
+log = logging.getLogger("packscan.station.acquisition")
 
 
 #: what the board's FAULT codes mean for the PLC
@@ -155,6 +155,12 @@ class Acquisition:
             await asyncio.to_thread(self.projector.close)
 
     # ------------------------------------------------------------------ one part
+    async def capture(self, index: int, context=None, source: str = "calibrate") -> Capture:
+        """One acquisition outside the inspection cycle (a calibration pose): its capture.
+        ``context`` as a trigger's (the simulated line's staged scene)."""
+        acquired = await self.acquire(Trigger(index, 0, 0, source, time.monotonic(), context))
+        return acquired.capture
+
     async def acquire(self, trigger: Trigger) -> Acquired:
         start = time.monotonic()
         try:
@@ -215,9 +221,9 @@ class Acquisition:
         told apart by their time stamps (:func:`match_frames`). Returns (match, frames
         grabbed)."""
         deadline = time.monotonic() + timeout_s
-        frames = []
+        frames, match = [], None
         while True:
-            want = len(events) - len(frames) if not frames else len(match.missing)
+            want = len(events) if match is None else len(match.missing)
             left = deadline - time.monotonic()
             frames += await asyncio.to_thread(cam.grab, max(want, 1), max(left, 0.0))
             match = match_frames(frames, events, tolerance_us)
@@ -315,6 +321,6 @@ def _name(enum_cls, value: int) -> str:
 
 
 def _fault_of(err: Exception) -> int:
-    from .devices.projector import ProjectorError
+    from ..devices.projector import ProjectorError
 
     return FaultCode.PROJECTOR_ERROR if isinstance(err, ProjectorError) else FaultCode.INTERNAL_ERROR

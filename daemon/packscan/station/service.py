@@ -1,7 +1,7 @@
 """The service shell: logging, systemd notification, signals and config reload.
 
 Everything here is the imperative edge of the daemon; the inspection itself is
-:mod:`packscan.cycle`. Nothing in this module blocks the event loop.
+:mod:`packscan.station.cycle`. Nothing in this module blocks the event loop.
 
 - **Logging** goes to stdout, one line per record. Under systemd (``$JOURNAL_STREAM``
   set, or ``logging.format = "journal"``) each line starts with the syslog priority
@@ -170,7 +170,7 @@ class Daemon:
     """Runs a line built from a config file until stopped: READY once up, the watchdog
     while healthy, SIGHUP reloads, SIGINT/SIGTERM stop after the parts in flight are
     presented. ``build(cfg)`` returns the line: an object with ``async start()``,
-    ``async stop()``, ``cycle`` (:class:`~packscan.cycle.InspectionCycle`),
+    ``async stop()``, ``cycle`` (:class:`~packscan.station.cycle.InspectionCycle`),
     ``apply(cfg) -> list[str]`` (live reload; returns the keys that need a restart)
     and ``async finished()`` (returns when the line has done its bounded run)."""
 
@@ -194,8 +194,8 @@ class Daemon:
 
     def reload(self) -> bool:
         """Re-read the config file; keep the last good config if the new one is bad."""
-        from .config.schema import ConfigError
-        from .plc.faults import FaultCode
+        from ..config.schema import ConfigError
+        from ..plc.faults import FaultCode
 
         self.notifier.reloading()
         try:

@@ -1,60 +1,31 @@
-"""The line: every part of the daemon built from one config and wired together.
+"""The line: the running station's parts wired together.
 
-:func:`build_line` makes a :class:`Line` from a validated appliance or sim config:
-recipes, the measurement pool, the acquisition (trigger board, projector, cameras —
-simulated ones on the simulated line), the PLC server, the results store, the
-inspection cycle, and on the simulated line the conveyor and the built-in simulated
-PLC client. :class:`Line` is what :class:`packscan.service.Daemon` runs.
+A :class:`Line` holds the recipes, the measurement pool, the acquisition (trigger
+board, projector, cameras: simulated ones on the simulated line), the PLC server, the
+results store, the inspection cycle, the self-check and, on the simulated line, the
+conveyor and the built-in simulated PLC client (:func:`~.build.build_line` makes one
+from a config). :class:`Line` is what :class:`~.service.Daemon` runs.
 """
 from __future__ import annotations
 
 import asyncio
 import logging
 import math
-import time
 from typing import Callable
 
-from .compliance import judge_measurement, missing_recipe_verdict
-from .config.appliance import load_appliance
-from .config.recipes import load_recipes
+from ..capture import truth_box
+from ..compliance import JudgeOptions, judge_measurement, missing_recipe_verdict
+from ..measure.options import MeasureOptions
+from ..plc import FaultCode, PlcConfig, PlcResult, PlcServer, SimulatedPlc
 from .cycle import InspectionCycle, PartResult, Trigger
-from .plc import FaultCode, PlcConfig, PlcResult, PlcServer, SimulatedPlc
-from .workers import MeasurementPool
+from .selfcheck import StationVerifier
 from .supervision import Supervisor
+from .workers import MeasurementPool
 
-log = logging.getLogger("packscan.line")
+log = logging.getLogger("packscan.station.line")
 
 #: config sections a SIGHUP applies at once; everything else needs a restart
 LIVE_SECTIONS = ("recipes", "cycle", "logging", "storage", "measure", "verify")
-
-
-def load_config(path: str) -> dict:
-    """The appliance/sim config, validated (:func:`load_appliance`), with the recipes
-    file it names validated too, so that a bad recipe also refuses a start or a reload."""
-    cfg = load_appliance(path)
-    cfg["_recipes"] = load_recipes(cfg["recipes"]["file"])
-    if not cfg["appliance"]["simulated"] or cfg["calibration"]["file"]:
-        station_calibration(cfg, path)  # a bad calibration refuses a start or a reload
-    return cfg
-
-
-def station_calibration(cfg: dict, where: str = "config"):
-    """(projector, cameras) of the ``[calibration]`` file (``packscan-calibration/1`` or a
-    calibrated capture.json), cameras in the config's order; :class:`ConfigError` naming
-    ``calibration.file`` when it cannot be used."""
-    from .calibrate import read_calibration, station_devices
-    from .config.schema import ConfigError
-    from .errors import PackscanError
-
-    file = cfg["calibration"]["file"]
-    try:
-        projector, cameras = station_devices(read_calibration(file), cfg["cameras"], file)
-    except PackscanError as err:
-        raise ConfigError([f"{where}: calibration.file: {err}"]) from None
-    if cfg["appliance"]["simulated"] and list(projector.size) != list(cfg["sim"]["rig"]["projector_size"]):
-        raise ConfigError([f"{where}: calibration.file: {file}: projector size {list(projector.size)} "
-                           f"differs from sim.rig.projector_size {cfg['sim']['rig']['projector_size']}"])
-    return projector, cameras
 
 
 def plc_result(result: PartResult) -> PlcResult:
@@ -93,7 +64,8 @@ class Line:
         self.simulated = cfg["appliance"]["simulated"]
         cyc = cfg["cycle"]
         self.pool = MeasurementPool(cyc["measure_pool"], cyc["measure_workers"],
-                                    measure_options(cfg), cyc["measure_timeout_ms"] / 1000.0)
+                                    MeasureOptions.from_table(cfg["measure"]["options"]),
+                                    cyc["measure_timeout_ms"] / 1000.0)
         self.cycle = InspectionCycle(
             acquire=acquisition.acquire, measure=self.pool.measure, judge=self.judge,
             present=self.present, max_in_flight=cyc["max_in_flight"],
@@ -104,8 +76,6 @@ class Line:
         self.cycle.on_state.append(self._state_to_plc)
         self.cycle.on_result.append(self._result_seen)
         self.supervisor = Supervisor(self.cycle, self.plc)  # 601, 602, 700
-        from .verification import StationVerifier
-
         self.verifier = StationVerifier(self)  # reference-box self-check: 800, 801
         self.plc_client: SimulatedPlc | None = None
         self._plc_sim = plc_sim and self.simulated and cfg["sim"]["plc_client"]["enabled"]
@@ -255,9 +225,6 @@ class Line:
     def truth_judgement(self, result: PartResult) -> dict | None:
         """The verdict object of the simulated part's true box (no uncertainty, plain
         comparison); None off the simulated line."""
-        from .commands.run import truth_box
-        from .compliance import JudgeOptions
-
         box = truth_box(result.truth)
         recipe = self.recipes.by_index(result.trigger.recipe_index)
         if box is None or recipe is None:
@@ -312,68 +279,3 @@ def _report_crash(task: asyncio.Task) -> None:
     if not task.cancelled() and task.exception() is not None:
         err = task.exception()
         log.error("%s stopped: %s: %s", task.get_name(), type(err).__name__, err)
-
-
-def measure_options(cfg: dict):
-    """The measurement's options object from ``[measure]``."""
-    from .measure.options import MeasureOptions
-
-    return MeasureOptions(**cfg["measure"]["options"])
-
-
-def build_line(cfg: dict, *, plc_sim: bool = True, parts: int | None = None,
-               on_part: Callable[[PartResult, str | None], None] | None = None) -> Line:
-    """The line of a loaded config (:func:`load_config`): simulated devices when
-    ``appliance.simulated``, real ones otherwise."""
-    from .acquisition import Acquisition
-    from .board import board_port
-    from .patterns import named_sequence
-    from .recording import Recorder
-    from .store import ResultStore
-
-    board = board_port(cfg)
-    storage = cfg["storage"]
-    store = Recorder(ResultStore(storage["data_dir"], storage["capture_quota_mb"]),
-                     storage["keep_captures"])
-    if cfg["appliance"]["simulated"]:
-        from .simline import SimConveyor, SimDevices
-
-        rig_projector_size = rig_size(cfg)
-        patterns = named_sequence(cfg["sequence"]["name"], rig_projector_size)
-        sim = SimDevices(cfg, patterns)
-        conveyor = SimConveyor(cfg, sim.world)
-        calibration = (station_calibration(cfg) if cfg["calibration"]["file"]
-                       else sim.calibration())  # the file, else the rig's true calibration
-        acquisition = Acquisition(board, sim.projector, sim.cameras, patterns, calibration,
-                                  cfg=cfg, on_frame_event=sim.on_frame_event, prepare=sim.prepare,
-                                  after_frames=conveyor.prepare_after, resources=sim)
-        return Line(cfg, acquisition, plc_sim=plc_sim, parts=parts, on_part=on_part,
-                    conveyor=conveyor, store=store)
-    from .devices.projector import DLPC350Projector
-
-    calibration = station_calibration(cfg)
-    patterns = named_sequence(cfg["sequence"]["name"], calibration[0].size)
-    projector = DLPC350Projector.from_config(cfg["projector"])
-    cameras = [open_camera(entry) for entry in cfg["cameras"]]
-    acquisition = Acquisition(board, projector, cameras, patterns, calibration, cfg=cfg)
-    return Line(cfg, acquisition, plc_sim=False, parts=parts, on_part=on_part, store=store)
-
-
-def open_camera(entry: dict):
-    """A real camera driver from one ``[[cameras]]`` table."""
-    from .errors import PackscanError
-
-    if entry["kind"] == "oak":
-        from .devices.oak import OakCamera
-
-        return OakCamera.from_config(entry)
-    if entry["kind"] == "replay":
-        from .devices.replay_camera import ReplayCamera
-
-        return ReplayCamera.from_config(entry)
-    raise PackscanError(f"cameras: {entry['name']}: kind 'sim' needs appliance.simulated = true")
-
-
-def rig_size(cfg: dict) -> tuple[int, int]:
-    size = cfg["sim"]["rig"]["projector_size"]
-    return int(size[0]), int(size[1])

@@ -1,6 +1,6 @@
 """The daemon's reference-box self-check: run it, keep its record, gate the verdicts.
 
-:class:`StationVerifier` belongs to a :class:`~packscan.line.Line`. It
+:class:`StationVerifier` belongs to a :class:`~packscan.station.line.Line`. It
 
 * **runs** the check (:meth:`StationVerifier.run`) at start-up (``verify.at_start``), every
   ``verify.interval_h`` hours counted from the last check, and on the PLC's CONTROL bit 4
@@ -27,29 +27,23 @@ from __future__ import annotations
 import asyncio
 import logging
 import time
-from dataclasses import dataclass
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
-log = logging.getLogger("packscan.verification")
+from ..calibrate import check_reference_box, read_record, verification_state, write_record
+from ..calibrate.config import max_age_from_config
+from ..calibrate.report import verification_report, write_png
+from ..calibrate.verify import FORMAT
+from ..errors import PackscanError
+from ..measure import MeasureOptions, measure_capture
+from ..plc.faults import FaultCode
+from ..plc.registers import VerifyState
+from .cycle import CycleFault, Trigger, invalid_verdict
+
+log = logging.getLogger("packscan.station.selfcheck")
 
 REFRESH_S = 10.0
-#: the simulated world's key of the reference box rendering (parts use ids >= 0)
-REFERENCE_KEY = -2
 _STATE_FAULT = {"failed": "VERIFICATION_FAILED", "stale": "VERIFICATION_STALE"}
-
-
-@dataclass
-class StagedScene:
-    """The trigger context of an acquisition of something the simulated line placed at
-    the station itself (the reference box, a calibration pose): the simulated devices
-    render world key ``key``; ``conveyor_id`` -1: the conveyor prepares its first part
-    after it."""
-
-    key: int
-    truth: dict
-    conveyor_id: int = -1
-    sku: str = ""
 
 
 def record_path(cfg: dict) -> Path:
@@ -60,8 +54,6 @@ def record_path(cfg: dict) -> Path:
 
 def no_measurement_record(reference, message: str, now: datetime, calibration: dict) -> dict:
     """The record of a check that could not measure the box: it counts as failed."""
-    from .calibrate.verify import FORMAT
-
     return {"format": FORMAT, "time": now.astimezone(timezone.utc).isoformat(timespec="seconds"),
             "passed": False, "tolerance_mm": None, "reference": list(reference),
             "measured": None, "error": None, "failed_dimensions": ["length", "width", "height"],
@@ -69,7 +61,7 @@ def no_measurement_record(reference, message: str, now: datetime, calibration: d
 
 
 class StationVerifier:
-    """See the module docstring. ``line``: the :class:`~packscan.line.Line` (its cfg,
+    """See the module docstring. ``line``: the :class:`~packscan.station.line.Line` (its cfg,
     cycle, plc, acquisition and, on the simulated line, conveyor)."""
 
     def __init__(self, line):
@@ -131,17 +123,10 @@ class StationVerifier:
     # ------------------------------------------------------------------ state
     def refresh(self, now: datetime | None = None) -> str:
         """Re-read the record; update VERIFY_STATE, VERIFY_AGE_MIN and the 8xx fault."""
-        from .calibrate import read_record
-
         self.record = read_record(record_path(self.line.cfg))
         return self._show(now)
 
     def _show(self, now: datetime | None = None) -> str:
-        from .calibrate import verification_state
-        from .calibrate.config import max_age_from_config
-        from .plc.faults import FaultCode
-        from .plc.registers import VerifyState
-
         now = now or datetime.now(timezone.utc)
         self.state = verification_state(self.record, now, max_age_from_config(self.cfg))
         when = _record_time(self.record)
@@ -167,8 +152,6 @@ class StationVerifier:
         state = self._show()  # catches max_age expiring, re-raises after a CLEAR_FAULT
         if state == "ok":
             return None
-        from .cycle import invalid_verdict
-
         why = ("the last self-check failed" if state == "failed" else
                f"no passing self-check within verify.max_age_h = {self.cfg['max_age_h']:g} h")
         return invalid_verdict(("device_fault",), f"not judged: {why} (reference box; "
@@ -197,12 +180,6 @@ class StationVerifier:
             return record
 
     async def _check(self, why: str) -> dict:
-        from .calibrate import check_reference_box
-        from .calibrate.report import verification_report, write_png
-        from .cycle import CycleFault, Trigger
-        from .line import measure_options
-        from .measure import measure_capture
-
         line, cfg = self.line, self.cfg
         reference = tuple(cfg["reference_mm"])
         calibration = {"file": line.cfg["calibration"]["file"] or "simulated rig (true calibration)"}
@@ -217,7 +194,7 @@ class StationVerifier:
         try:
             acquired = await self._acquire(Trigger(-1, 0, 0, "verify", start, context))
             measurement = await asyncio.to_thread(measure_capture, acquired.capture,
-                                                  measure_options(line.cfg))
+                                                  MeasureOptions.from_table(line.cfg["measure"]["options"]))
         except CycleFault as err:
             log.error("self-check (%s): no measurement: %s", why, err)
             return self._write(path, no_measurement_record(reference, str(err), now, calibration))
@@ -243,8 +220,6 @@ class StationVerifier:
     async def _acquire(self, trigger):
         """One acquisition of the reference box; a device hiccup (a dropped frame) gets one
         more try before the check counts as failed."""
-        from .cycle import CycleFault
-
         try:
             return await self.line.acquisition.acquire(trigger)
         except CycleFault as err:
@@ -252,30 +227,22 @@ class StationVerifier:
             return await self.line.acquisition.acquire(trigger)
 
     def _write(self, path: Path, record: dict) -> dict:
-        from .calibrate import write_record
-        from .errors import PackscanError
-
         try:
             write_record(path, record)
         except PackscanError as err:  # the state is kept in memory all the same
             log.error("self-check: %s", err)
         return record
 
-    def _place_reference(self, reference) -> StagedScene | None:
-        """On the simulated line: the reference box at the station (cast by the world);
-        on a real station the staff put it there: nothing to do."""
+    def _place_reference(self, reference):
+        """On the simulated line: the reference box at the station (cast by the world;
+        its :class:`~packscan.sim.staging.StagedScene`); on a real station the staff put
+        it there: nothing to do."""
         world = getattr(self.line.acquisition.resources, "world", None)
         if world is None:
             return None
-        from .sim import Scene
-        from .sim.products import Placement, product
+        from ..sim.staging import stage_reference_box  # the renderer: simulated line only
 
-        length, width = sorted(reference[:2], reverse=True)
-        placement = Placement(product("box", length=length, width=width, height=reference[2]),
-                              0.0, 0.0, 10.0, texture_seed=7)
-        scene = Scene("reference box", (placement,))
-        world.prepare(REFERENCE_KEY, scene, 7)
-        return StagedScene(REFERENCE_KEY, {"objects": [placement.truth()], "sku": ""})
+        return stage_reference_box(world, reference)
 
 
 def _record_time(record: dict | None) -> datetime | None:
@@ -286,4 +253,4 @@ def _record_time(record: dict | None) -> datetime | None:
     return when if when.tzinfo else when.replace(tzinfo=timezone.utc)
 
 
-__all__ = ["StationVerifier", "StagedScene", "record_path"]
+__all__ = ["StationVerifier", "record_path"]
