@@ -30,6 +30,10 @@ set(TRG_WARNINGS -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wconversion
 
 add_library(trg_core STATIC
   core/src/app.c
+  core/src/brg_bridge.c
+  core/src/brg_dlpc350.c
+  core/src/brg_i2c.c
+  core/src/brg_link.c
   core/src/cobs.c
   core/src/crc16.c
   core/src/debounce.c
@@ -52,8 +56,15 @@ if(TRG_SANITIZE)
   target_link_options(trg_core PUBLIC ${TRG_SAN_FLAGS})
 endif()
 
-add_executable(packscan-trigger-posix board/posix/main.c)
-target_link_libraries(packscan-trigger-posix PRIVATE trg_core)
+# The simulated DLPC350 and I2C bus behind the posix board's bridge (also used
+# by the host tests and the bridge fuzzer).
+add_library(trg_posix_sim STATIC board/posix/sim_dlpc350.c board/posix/sim_i2c.c)
+target_include_directories(trg_posix_sim PUBLIC board/posix)
+target_link_libraries(trg_posix_sim PUBLIC trg_core)
+target_compile_options(trg_posix_sim PRIVATE ${TRG_WARNINGS})
+
+add_executable(packscan-trigger-posix board/posix/main.c board/posix/bridge_posix.c)
+target_link_libraries(packscan-trigger-posix PRIVATE trg_posix_sim)
 target_compile_options(packscan-trigger-posix PRIVATE ${TRG_WARNINGS})
 
 if(TRG_FUZZ)

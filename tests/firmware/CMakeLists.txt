@@ -17,6 +17,19 @@ endforeach()
 target_compile_definitions(test_vectors PRIVATE
   TRG_VECTORS_PATH="${CMAKE_CURRENT_SOURCE_DIR}/../vectors/trigger_frames.json")
 
+# The projector bridge: framing against the shared vectors; the forwarding
+# state machine and the I2C layer against the posix board's simulated bus and
+# DLPC350 (fault injection: NAK, clock stretching, stuck SDA, bus errors).
+foreach(suite test_bridge_link test_bridge_i2c)
+  add_executable(${suite} ${suite}.c bridge_rig.c)
+  target_link_libraries(${suite} PRIVATE trg_posix_sim ${CMOCKA_LIB})
+  target_include_directories(${suite} PRIVATE ${CMOCKA_INCLUDE})
+  target_compile_options(${suite} PRIVATE ${TRG_WARNINGS})
+  add_test(NAME ${suite} COMMAND ${suite})
+endforeach()
+target_compile_definitions(test_bridge_link PRIVATE
+  BRG_VECTORS_PATH="${CMAKE_CURRENT_SOURCE_DIR}/../vectors/projector_frames.json")
+
 # The STM32 board's two pulse engines and its outputs, on the host with the
 # registers in a table: SysTick + BSRR (the QEMU image) and TIM2 output compare
 # (the shipped image).

@@ -1,8 +1,10 @@
 """DLPC350 projector driver over our serial bridge, and its config section.
 
 The driver speaks the controller's command set (packets in :mod:`.dlpc350`) through
-:class:`.projector_link.SerialLink`. The same bytes drive a real bridge or the
-simulated controller (:mod:`.sim_projector`) on a pty. Programming always follows the
+:class:`.projector_link.SerialLink`, which refuses a bridge of another link version when
+it opens. The same bytes drive the bridge firmware (the STM32 board, or its posix build
+in front of a simulated DLPC350 I2C target: :mod:`.projector_posix`) or the Python twin
+of bridge and controller (:mod:`.sim_projector`) on a pty. Programming always follows the
 controller's order: stop -> display mode -> configure -> validate -> start, and a start
 is refused unless the last validation passed.
 """
@@ -44,7 +46,7 @@ class DLPC350Projector:
     def open(cls, port: str, baudrate: int = 115200, reply_timeout_ms: int = 500,
              validate_timeout_ms: int = 2000) -> "DLPC350Projector":
         try:
-            link = SerialLink.open(port, baudrate)
+            link = SerialLink.open(port, baudrate, hello_timeout_s=reply_timeout_ms / 1000.0)
         except LinkError as err:
             raise ProjectorError(str(err)) from None
         return cls(link, reply_timeout_ms / 1000.0, validate_timeout_ms / 1000.0)

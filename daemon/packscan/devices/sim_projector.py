@@ -9,7 +9,11 @@ out of range, a start without a passed validation. Validation sets the documente
 (bad exposure/period, bad pattern numbers, missing black before a triggered pattern,
 period - exposure < 230 µs). :meth:`SimDLPC350.trigger` advances the sequence by one
 trigger pulse and says which stored pattern is displayed (the simulated camera renders
-it). :class:`SimProjectorBridge` serves the controller on a pty with our framing.
+it). :class:`SimProjectorBridge` serves the controller on a pty with our framing and
+answers as the bridge firmware does (HELLO -> INFO, BRIDGE_ERROR 7 for a command with no
+I2C form). The firmware's posix build runs a C port of this controller behind the real
+bridge code (``firmware/board/posix/sim_dlpc350.c``, :mod:`.projector_posix`); the two
+are kept in step by running the driver's tests against both.
 """
 from __future__ import annotations
 
@@ -27,12 +31,16 @@ from .projector_link import (
     TYPE_BRIDGE_ERROR,
     TYPE_COMMAND,
     TYPE_FORWARDED,
+    TYPE_HELLO,
+    TYPE_INFO,
     TYPE_REPLY,
     FrameDecoder,
     FrameFault,
     encode_frame,
+    encode_info,
 )
 
+TWIN_BOARD_ID = 3  # projector_link.BRIDGE_BOARDS: "python twin"
 _CONFIG_COMMANDS = {d.CMD_DISPLAY_MODE, d.CMD_PATTERN_SOURCE, d.CMD_TRIGGER_MODE,
                     d.CMD_EXPOSURE_PERIOD, d.CMD_LUT_CONFIG, d.CMD_MAILBOX_CONTROL,
                     d.CMD_MAILBOX_ADDRESS, d.CMD_MAILBOX_DATA}
@@ -360,6 +368,10 @@ class SimProjectorBridge:
     def __exit__(self, *exc):
         self.close()
 
+    def power_cycle(self) -> None:
+        """The controller loses power and comes back: every setting gone, flash kept."""
+        self.controller = SimDLPC350(self.controller.flash)
+
     def _serve(self) -> None:
         decoder = FrameDecoder(HOST_TYPES)
         while True:
@@ -377,15 +389,31 @@ class SimProjectorBridge:
         if isinstance(item, FrameFault):
             code = 2 if "length" in item.text else 3 if "type" in item.text else 1
             out = encode_frame(TYPE_BRIDGE_ERROR, bytes([code]))
+        elif item.type == TYPE_HELLO:
+            out = encode_frame(TYPE_INFO, encode_info(TWIN_BOARD_ID))
         else:
             self.frames_in += 1
             assert item.type == TYPE_COMMAND
-            if len(item.payload) < 4 or struct.unpack_from("<H", item.payload, 2)[0] != len(item.payload) - 4:
-                out = encode_frame(TYPE_BRIDGE_ERROR, bytes([6]))
+            code = _bridge_refusal(item.payload)
+            if code:
+                out = encode_frame(TYPE_BRIDGE_ERROR, bytes([code]))
             else:
                 reply = self.controller.handle(item.payload)
                 out = encode_frame(TYPE_FORWARDED) if reply is None else encode_frame(TYPE_REPLY, reply)
         os.write(self.master, out)
+
+
+def _bridge_refusal(packet: bytes) -> int:
+    """The bridge error the firmware gives ``packet`` before the controller sees it (0:
+    none): 6 for a malformed packet, 7 for a command it has no I2C form of."""
+    if len(packet) < 6 or struct.unpack_from("<H", packet, 2)[0] != len(packet) - 4:
+        return 6
+    spec = d.COMMANDS.get(struct.unpack_from("<H", packet, 4)[0])
+    if spec is None:
+        return 7
+    if packet[0] & d.FLAG_READ:
+        return 7 if spec.read_len in (None, d.VARIABLE) else 0
+    return 7 if spec.write_len is None else 0
 
 
 def serve_plan(plan: d.SequencePlan) -> SimProjectorBridge:

@@ -13,9 +13,15 @@ else()
   message(FATAL_ERROR "PACKSCAN_PULSE_ENGINE=${PACKSCAN_PULSE_ENGINE}: must be timer or systick")
 endif()
 
+# The projector bridge: I2C1 speed to the DLPC350 and USART3 speed to the host.
+set(PACKSCAN_I2C_KHZ 100 CACHE STRING "Bridge I2C1 speed: 100 or 400 kHz")
+set_property(CACHE PACKSCAN_I2C_KHZ PROPERTY STRINGS 100 400)
+set(PACKSCAN_BRIDGE_BAUD 115200 CACHE STRING "Bridge USART3 speed (projector.baudrate)")
+
 add_executable(packscan-trigger.elf
-  board.c clock.c outputs.c serial.c startup.c pulse_${PACKSCAN_PULSE_ENGINE}.c)
-target_compile_definitions(packscan-trigger.elf PRIVATE TRG_PULSE_TIMER=${TRG_PULSE_TIMER})
+  board.c clock.c i2c1.c outputs.c serial.c startup.c pulse_${PACKSCAN_PULSE_ENGINE}.c)
+target_compile_definitions(packscan-trigger.elf PRIVATE TRG_PULSE_TIMER=${TRG_PULSE_TIMER}
+  TRG_I2C_KHZ=${PACKSCAN_I2C_KHZ}u TRG_BRIDGE_BAUD=${PACKSCAN_BRIDGE_BAUD}u)
 target_link_libraries(packscan-trigger.elf PRIVATE trg_core)
 target_compile_options(packscan-trigger.elf PRIVATE ${TRG_WARNINGS})
 target_link_options(packscan-trigger.elf PRIVATE

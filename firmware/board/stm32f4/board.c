@@ -3,14 +3,27 @@
  *   PA5  projector trigger out (TIM2_CH1)   PA0  photo-eye in (EXTI0)
  *   PA2  camera A trigger out (TIM2_CH3)    PA1  projector trigger-out feedback (EXTI1)
  *   PA3  camera B trigger out (TIM2_CH4)    PA6/PA7  encoder A/B (TIM3 encoder mode)
- *   PA9/PA10  USART1 TX/RX to the host
+ *   PA9/PA10  USART1 TX/RX to the host (trigger link)
+ *   PB10/PB11 USART3 TX/RX to the host (projector bridge)
+ *   PB6/PB7   I2C1 SCL/SDA to the DLPC350
  * The outputs need external pull-downs: they float until outputs_init_low. */
 #include "board_stm32f4.h"
+#include "brg/bridge.h"
 #include "regs.h"
 #include "trg/board.h"
 #include "trg/version.h"
 
 struct trg_app app;
+static struct brg_bridge bridge;
+
+static bool bridge_rx_pop(void *ctx, uint8_t *byte) { return uart_rx_pop(ctx, byte); }
+static size_t bridge_tx_free(void *ctx) { return uart_tx_free(ctx); }
+static void bridge_tx_write(void *ctx, const uint8_t *data, size_t len)
+{
+    uart_tx_write(ctx, data, len);
+}
+static const struct brg_serial bridge_serial = {&uart_bridge, bridge_rx_pop, bridge_tx_free,
+                                                bridge_tx_write};
 
 bool startup_fault_marker_take(void);
 
@@ -121,11 +134,15 @@ int main(void)
     const uint8_t cause = reset_cause_read();
     const uint8_t clock_flags = clock_init();
     serial_init();
+    bridge_serial_init();
     inputs_init();
     timebase_init();
+    i2c1_init();
     watchdog_start();
     trg_app_init(&app, &(struct trg_board_info){TRG_BOARD_STM32F4, cause, clock_flags, TRG_BUILD_ID},
                  (uint8_t)(GPIO_IDR(GPIOA_BASE) & 1u));
+    brg_bridge_init(&bridge, &bridge_serial, &i2c1_master,
+                    &(struct brg_info){TRG_BOARD_STM32F4, DLPC350_I2C_ADDRESS, TRG_BUILD_ID});
     uint64_t last_kick_us = 0;
     for (;;) {
         const uint64_t now_us = board_time_us();
@@ -134,15 +151,19 @@ int main(void)
             last_kick_us = now_us;
         }
         uint8_t byte;
-        while (serial_rx_pop(&byte)) trg_app_rx_byte(&app, byte);
-        trg_app_rx_lost(&app, serial_rx_lost_take());
+        while (uart_rx_pop(&uart_host, &byte)) trg_app_rx_byte(&app, byte);
+        trg_app_rx_lost(&app, uart_rx_lost_take(&uart_host));
         while (eye_tail != eye_head) {
             trg_app_photo_eye(&app, eye_ring[eye_tail].level, eye_ring[eye_tail].t_us);
             eye_tail = (uint8_t)((eye_tail + 1u) % EYE_RING);
         }
         (void)board_encoder_position();
         trg_app_poll(&app);
-        serial_tx_pump();
-        if (!trg_app_busy_polling(&app)) wait_for_interrupt(); /* SysTick wakes us each ms */
+        uart_tx_pump(&uart_host);
+        /* The projector bridge: a bounded step, never a wait (brg/bridge.h). */
+        brg_bridge_poll(&bridge, now_us);
+        uart_tx_pump(&uart_bridge);
+        if (!trg_app_busy_polling(&app) && !brg_bridge_busy(&bridge))
+            wait_for_interrupt(); /* SysTick wakes us each ms */
     }
 }

@@ -2,8 +2,10 @@
 #ifndef BOARD_STM32F4_H
 #define BOARD_STM32F4_H
 #include <stdbool.h>
+#include <stddef.h>
 #include <stdint.h>
 
+#include "brg/i2c.h"
 #include "trg/app.h"
 
 /* The pulse engine, chosen at build time (CMake PACKSCAN_PULSE_ENGINE):
@@ -53,10 +55,33 @@ void outputs_to_timer(void);
 void timer_channel_mode(uint32_t ch, uint32_t mode);
 #endif
 
+/* A USART with its interrupt-driven rings (serial.c): uart_host is USART1,
+ * the trigger link; uart_bridge is USART3, the projector bridge. */
+struct uart {
+    uint32_t base, irq;
+    volatile uint8_t *rx_buf;
+    uint16_t rx_mask;
+    volatile uint8_t *tx_buf;
+    uint16_t tx_mask;
+    volatile uint16_t rx_head, rx_tail; /* head: ISR, tail: main loop */
+    volatile uint16_t tx_head, tx_tail; /* head: main loop, tail: ISR */
+    volatile uint32_t rx_lost;
+    uint32_t rx_lost_seen;
+};
+extern struct uart uart_host, uart_bridge;
+
 void serial_init(void);
-bool serial_rx_pop(uint8_t *byte);
-uint32_t serial_rx_lost_take(void);
-void serial_tx_pump(void);
+void bridge_serial_init(void);
+bool uart_rx_pop(struct uart *u, uint8_t *byte);
+uint32_t uart_rx_lost_take(struct uart *u);
+size_t uart_tx_free(const struct uart *u);
+void uart_tx_write(struct uart *u, const uint8_t *data, size_t len);
+void uart_tx_pump(struct uart *u);
+
+/* I2C1 on PB6 (SCL) / PB7 (SDA), open drain, master at TRG_I2C_KHZ (i2c1.c):
+ * the bridge's brg_i2c_master, polled (never blocking, never spinning). */
+void i2c1_init(void);
+extern const struct brg_i2c_master i2c1_master;
 
 void timebase_init(void);
 /* Edges the engine could not place in time (0 unless the start lead is too short

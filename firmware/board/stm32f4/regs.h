@@ -19,6 +19,7 @@ volatile uint32_t *trg_host_reg(uintptr_t addr);
 #define RCC_AHB1ENR REG32(RCC_BASE + 0x30u)
 #define RCC_APB1ENR REG32(RCC_BASE + 0x40u)
 #define RCC_APB2ENR REG32(RCC_BASE + 0x44u)
+#define RCC_APB1RSTR REG32(RCC_BASE + 0x20u)
 #define RCC_CSR REG32(RCC_BASE + 0x74u)
 #define RCC_CR_HSEON (1u << 16)
 #define RCC_CR_HSERDY (1u << 17)
@@ -41,8 +42,10 @@ volatile uint32_t *trg_host_reg(uintptr_t addr);
 
 /* GPIO ports */
 #define GPIOA_BASE 0x40020000u
+#define GPIOB_BASE 0x40020400u
 #define GPIOC_BASE 0x40020800u
 #define GPIO_MODER(b) REG32((b) + 0x00u)
+#define GPIO_OTYPER(b) REG32((b) + 0x04u)
 #define GPIO_OSPEEDR(b) REG32((b) + 0x08u)
 #define GPIO_PUPDR(b) REG32((b) + 0x0Cu)
 #define GPIO_IDR(b) REG32((b) + 0x10u)
@@ -51,12 +54,13 @@ volatile uint32_t *trg_host_reg(uintptr_t addr);
 #define GPIO_AFRL(b) REG32((b) + 0x20u)
 #define GPIO_AFRH(b) REG32((b) + 0x24u)
 
-/* USART1 */
+/* USART1 (host trigger link, APB2) and USART3 (projector bridge, APB1) */
 #define USART1_BASE 0x40011000u
-#define USART_SR REG32(USART1_BASE + 0x00u)
-#define USART_DR REG32(USART1_BASE + 0x04u)
-#define USART_BRR REG32(USART1_BASE + 0x08u)
-#define USART_CR1 REG32(USART1_BASE + 0x0Cu)
+#define USART3_BASE 0x40004800u
+#define USART_SR(b) REG32((b) + 0x00u)
+#define USART_DR(b) REG32((b) + 0x04u)
+#define USART_BRR(b) REG32((b) + 0x08u)
+#define USART_CR1(b) REG32((b) + 0x0Cu)
 #define USART_SR_ORE (1u << 3)
 #define USART_SR_RXNE (1u << 5)
 #define USART_SR_TXE (1u << 7)
@@ -65,6 +69,33 @@ volatile uint32_t *trg_host_reg(uintptr_t addr);
 #define USART_CR1_RXNEIE (1u << 5)
 #define USART_CR1_TXEIE (1u << 7)
 #define USART_CR1_UE (1u << 13)
+
+/* I2C1 (to the DLPC350), offsets from I2C1_BASE; RM0090 section 27.6 */
+#define I2C1_BASE 0x40005400u
+#define I2C_CR1 0x00u
+#define I2C_CR2 0x04u
+#define I2C_DR 0x10u
+#define I2C_SR1 0x14u
+#define I2C_SR2 0x18u
+#define I2C_CCR 0x1Cu
+#define I2C_TRISE 0x20u
+#define I2C_CR1_PE (1u << 0)
+#define I2C_CR1_START (1u << 8)
+#define I2C_CR1_STOP (1u << 9)
+#define I2C_CR1_ACK (1u << 10)
+#define I2C_CR1_POS (1u << 11)
+#define I2C_CR1_SWRST (1u << 15)
+#define I2C_SR1_SB (1u << 0)
+#define I2C_SR1_ADDR (1u << 1)
+#define I2C_SR1_BTF (1u << 2)
+#define I2C_SR1_RXNE (1u << 6)
+#define I2C_SR1_TXE (1u << 7)
+#define I2C_SR1_BERR (1u << 8)
+#define I2C_SR1_ARLO (1u << 9)
+#define I2C_SR1_AF (1u << 10)
+#define I2C_SR1_OVR (1u << 11)
+#define I2C_SR2_BUSY (1u << 1)
+#define I2C_CCR_FS (1u << 15)
 
 /* EXTI and SYSCFG */
 #define EXTI_IMR REG32(0x40013C00u)
@@ -134,6 +165,7 @@ volatile uint32_t *trg_host_reg(uintptr_t addr);
 #define IRQ_EXTI1 7u
 #define IRQ_TIM2 28u
 #define IRQ_USART1 37u
+#define IRQ_USART3 39u
 
 /* Called from init code only (read-modify-write of a priority word). */
 static inline void nvic_enable(uint32_t irq, uint8_t priority)

@@ -23,6 +23,7 @@ void Default_Handler(void);
 void HardFault_Handler(void);
 void SysTick_Handler(void);
 void USART1_IRQHandler(void);
+void USART3_IRQHandler(void);
 void EXTI0_IRQHandler(void);
 void EXTI1_IRQHandler(void);
 #if TRG_PULSE_TIMER
@@ -84,6 +85,7 @@ __attribute__((section(".isr_vector"), used)) void (*const vector_table[VECTORS]
     [16 + IRQ_EXTI0] = EXTI0_IRQHandler,
     [16 + IRQ_EXTI1] = EXTI1_IRQHandler,
     [16 + IRQ_USART1] = USART1_IRQHandler,
+    [16 + IRQ_USART3] = USART3_IRQHandler,
 #if TRG_PULSE_TIMER
     [16 + IRQ_TIM2] = TIM2_IRQHandler,
 #endif

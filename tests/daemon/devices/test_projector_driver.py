@@ -1,5 +1,7 @@
-"""The DLPC350 driver against the simulated projector over a real pty, and against
-malformed replies (every fault is one line, nothing hangs)."""
+"""The DLPC350 driver over a real pty against both simulated bridges: the Python twin of
+bridge and controller (sim_projector) and the bridge firmware's posix build in front of
+its simulated DLPC350 I2C target (projector_posix); and against malformed replies (every
+fault is one line, nothing hangs)."""
 import dataclasses
 import random
 
@@ -10,15 +12,24 @@ from packscan.config.schema import validate
 from packscan.devices import dlpc350 as d
 from packscan.devices import projector_link as link
 from packscan.devices.projector import PROJECTOR_SCHEMA, DLPC350Projector, ProjectorError
+from packscan.devices.projector_posix import spawn_posix_bridge
 from packscan.devices.sim_projector import SimDLPC350, SimProjectorBridge, flash_from_plan
 
 SEQ = with_flats(gray_phase_sequence("u", 912, 76, 4))
 
 
-@pytest.fixture
-def rig():
+def start_bridge(kind: str, plan: d.SequencePlan, request):
+    """The Python twin, or the firmware's bridge code on the posix board."""
+    if kind == "twin":
+        return SimProjectorBridge(SimDLPC350(flash_from_plan(plan))).start()
+    request.getfixturevalue("posix_binary")
+    return spawn_posix_bridge(flash_from_plan(plan))
+
+
+@pytest.fixture(params=["twin", "posix"])
+def rig(request):
     plan = d.plan_sequence(SEQ, 8333, 10000)
-    bridge = SimProjectorBridge(SimDLPC350(flash_from_plan(plan))).start()
+    bridge = start_bridge(request.param, plan, request)
     projector = DLPC350Projector.open(bridge.path, reply_timeout_ms=1000)
     yield plan, bridge, projector
     projector.close()
@@ -158,7 +169,7 @@ def test_projector_schema_defaults_and_ranges():
 def test_restart_recovers_a_controller_that_lost_its_configuration(rig):
     plan, bridge, projector = rig
     projector.program(plan)
-    bridge.controller = SimDLPC350(flash_from_plan(plan))     # power cycle: all state gone
+    bridge.power_cycle()                                       # all state gone
     projector.restart()                                        # start NACK -> reprogram
     assert bridge.controller.running
     assert bridge.controller.trigger().pattern == SEQ[0]

@@ -6,7 +6,6 @@ GPIO log's planned times), never on the wall clock."""
 
 from __future__ import annotations
 
-import subprocess
 from pathlib import Path
 
 import pytest
@@ -24,7 +23,7 @@ from packscan.devices.trigger_board import (
     TriggerBoardRefused,
     TriggerConfig,
 )
-from packscan.devices.trigger_launch import POSIX_BINARY, spawn_posix_board
+from packscan.devices.trigger_launch import spawn_posix_board
 from packscan.devices.trigger_protocol import (
     OUT_CAMERA_A,
     OUT_PROJECTOR,
@@ -37,17 +36,8 @@ from packscan.devices.trigger_protocol import (
     NakReason,
 )
 
-ROOT = Path(__file__).resolve().parents[3]
 CONFIG = TriggerConfig(pattern_count=6, period_us=12000, exposure_us=5000, pre_delay_us=400,
                        post_delay_us=200, strobe_us=150, debounce_us=1000)
-
-
-@pytest.fixture(scope="module")
-def posix_binary() -> Path:
-    if not POSIX_BINARY.is_file():
-        subprocess.run(["make", "-s", "-C", str(ROOT), "firmware-posix"], check=True,
-                       timeout=600)
-    return POSIX_BINARY
 
 
 @pytest.fixture
