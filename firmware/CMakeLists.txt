@@ -1,7 +1,8 @@
 # packscan trigger firmware.  One source tree, three kinds of build:
 #   host (default):  core library, posix board program, cmocka unit tests
 #                    (-DTRG_SANITIZE=ON for ASan/UBSan), libFuzzer target
-#                    (-DTRG_FUZZ=ON with clang)
+#                    (-DTRG_FUZZ=ON with clang): the trigger frame parser and
+#                    the projector bridge
 #   stm32f4:         -DCMAKE_TOOLCHAIN_FILE=cmake/arm-none-eabi.cmake
 cmake_minimum_required(VERSION 3.20)
 project(packscan_trigger C)
@@ -73,6 +74,10 @@ if(TRG_FUZZ)
   target_compile_options(trg_core PUBLIC -fsanitize=fuzzer-no-link,address,undefined)
   target_compile_options(fuzz_frame_parser PRIVATE ${TRG_WARNINGS} -fsanitize=fuzzer,address,undefined)
   target_link_options(fuzz_frame_parser PRIVATE -fsanitize=fuzzer,address,undefined)
+  add_executable(fuzz_projector_link fuzz/fuzz_projector_link.c)
+  target_link_libraries(fuzz_projector_link PRIVATE trg_posix_sim)
+  target_compile_options(fuzz_projector_link PRIVATE ${TRG_WARNINGS} -fsanitize=fuzzer,address,undefined)
+  target_link_options(fuzz_projector_link PRIVATE -fsanitize=fuzzer,address,undefined)
 endif()
 
 if(TRG_TESTS)

@@ -1,6 +1,7 @@
 # Firmware rules (included from the top-level Makefile). Owned by firmware/.
 #   firmware-test   host unit tests (cmocka, ASan/UBSan, ctest), STM32 ELF with
-#                   size limits, short fuzz of the frame parser
+#                   size limits, short fuzz of the trigger frame parser and of
+#                   the projector bridge
 #   firmware-posix  the core as a host program on a pty (used by the daemon)
 #   firmware-elf    STM32F405/407 images, arm-none-eabi-size, limits checked:
 #                   build/stm32f4/ shipped (PACKSCAN_PULSE_ENGINE=timer),
@@ -11,6 +12,7 @@ FW_BUILD := $(FW_DIR)/build
 FW_FLASH_LIMIT := 32768
 FW_RAM_LIMIT := 8192
 FW_FUZZ_SECONDS ?= 15
+FW_BRIDGE_FUZZ_SECONDS ?= 10
 FW_FUZZ_LONG_SECONDS ?= 300
 FW_ELF := $(FW_BUILD)/stm32f4/board/stm32f4/packscan-trigger.elf
 FW_QEMU_ELF := $(FW_BUILD)/stm32f4-qemu/board/stm32f4/packscan-trigger.elf
@@ -52,18 +54,28 @@ firmware-elf:
 firmware-fuzz-build:
 	@$(FW_CMAKE) -B $(FW_BUILD)/fuzz -DCMAKE_C_COMPILER=clang -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 	  -DTRG_FUZZ=ON -DTRG_TESTS=OFF >/dev/null
-	@ninja -C $(FW_BUILD)/fuzz --quiet fuzz_frame_parser
-	@mkdir -p $(FW_BUILD)/fuzz/corpus
+	@ninja -C $(FW_BUILD)/fuzz --quiet fuzz_frame_parser fuzz_projector_link
+	@mkdir -p $(FW_BUILD)/fuzz/corpus $(FW_BUILD)/fuzz/corpus_bridge
 	@$(PY) -c 'import json, sys, pathlib; d = json.load(open(sys.argv[1])); out = pathlib.Path(sys.argv[2]); \
 	  [(out / v["name"]).write_bytes(bytes.fromhex(v["wire_hex"])) for v in d["vectors"] + d["malformed"]]' \
 	  $(ROOT)/tests/vectors/trigger_frames.json $(FW_BUILD)/fuzz/corpus
+	@# bridge seeds: the first byte picks the bus faults (fuzz_projector_link.c), then frames
+	@$(PY) -c 'import json, sys, pathlib; d = json.load(open(sys.argv[1])); out = pathlib.Path(sys.argv[2]); \
+	  [(out / (v["name"] + "_" + str(f))).write_bytes(bytes([f]) + bytes.fromhex(v["wire_hex"])) \
+	   for v in d["vectors"] + d["malformed"] if v.get("type", 1) in (1, 2) for f in range(8)]' \
+	  $(ROOT)/tests/vectors/projector_frames.json $(FW_BUILD)/fuzz/corpus_bridge
+
+# One libFuzzer run: $(1) target, $(2) corpus, $(3) seconds, $(4) max input length.
+define fw_fuzz_run
+cd $(FW_BUILD)/fuzz && ./$(1) -max_total_time=$(3) -max_len=$(4) -print_final_stats=1 $(2) 2>&1 | \
+  grep -E "^(stat::number_of_executed_units|Done|==)|ERROR|SUMMARY" ; \
+  test $${PIPESTATUS[0]} -eq 0 && echo "firmware: $(1) fuzz $(3) s, no crash"
+endef
 
 firmware-fuzz-short: firmware-fuzz-build
-	@cd $(FW_BUILD)/fuzz && ./fuzz_frame_parser -max_total_time=$(FW_FUZZ_SECONDS) -max_len=512 \
-	  -print_final_stats=1 corpus 2>&1 | grep -E "^(stat::number_of_executed_units|Done|==)|ERROR|SUMMARY" ; \
-	  test $${PIPESTATUS[0]} -eq 0 && echo "firmware: fuzz $(FW_FUZZ_SECONDS) s, no crash"
+	@$(call fw_fuzz_run,fuzz_frame_parser,corpus,$(FW_FUZZ_SECONDS),512)
+	@$(call fw_fuzz_run,fuzz_projector_link,corpus_bridge,$(FW_BRIDGE_FUZZ_SECONDS),2048)
 
 firmware-fuzz: firmware-fuzz-build
-	@cd $(FW_BUILD)/fuzz && ./fuzz_frame_parser -max_total_time=$(FW_FUZZ_LONG_SECONDS) -max_len=512 \
-	  -print_final_stats=1 corpus 2>&1 | grep -E "^(stat::number_of_executed_units|Done|==)|ERROR|SUMMARY" ; \
-	  test $${PIPESTATUS[0]} -eq 0 && echo "firmware: fuzz $(FW_FUZZ_LONG_SECONDS) s, no crash"
+	@$(call fw_fuzz_run,fuzz_frame_parser,corpus,$(FW_FUZZ_LONG_SECONDS),512)
+	@$(call fw_fuzz_run,fuzz_projector_link,corpus_bridge,$(FW_FUZZ_LONG_SECONDS),2048)

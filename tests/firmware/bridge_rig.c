@@ -49,6 +49,12 @@ void rig_reset(uint16_t khz)
     brg_rx_init(&rig.host, true);
 }
 
+void rig_use_master(const struct brg_i2c_master *master)
+{
+    brg_bridge_init(&rig.bridge, &rig.serial, master,
+                    &(struct brg_info){2, DLPC350_I2C_ADDRESS, 0x1234u});
+}
+
 void rig_send_bytes(const uint8_t *bytes, size_t len)
 {
     assert_true(rig.in_len + len <= sizeof rig.in);
@@ -80,6 +86,7 @@ struct answer rig_answer(uint64_t max_us)
         }
         if (rig.now_us - t0 > max_us) fail_msg("no answer within %llu us", (unsigned long long)max_us);
         brg_bridge_poll(&rig.bridge, rig.now_us);
+        if (rig.tick) rig.tick();
         rig.now_us += 10u;
     }
 }

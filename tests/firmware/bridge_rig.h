@@ -31,6 +31,7 @@ struct rig {
     struct brg_bridge bridge;
     struct brg_rx host; /* parses what the bridge sends */
     uint8_t seq;
+    void (*tick)(void); /* called each 10 µs step: a bus model's progress */
 };
 
 extern struct rig rig;
@@ -38,6 +39,8 @@ extern struct rig rig;
 /* A fresh bridge; the controller's flash: image 0 three 8-bit patterns,
  * image 1 24 1-bit planes. */
 void rig_reset(uint16_t khz);
+/* The bridge again, now driving another I2C master (its target: rig.dlpc.target). */
+void rig_use_master(const struct brg_i2c_master *master);
 void rig_send_frame(uint8_t type, const uint8_t *payload, size_t len);
 void rig_send_bytes(const uint8_t *bytes, size_t len);
 /* Polls the bridge, 10 µs of simulated time a step, until one whole answer

@@ -184,3 +184,54 @@ def test_restart_without_a_plan_raises(rig):
 def test_version(rig):
     _, _, projector = rig
     assert projector.version()["application"] == "3.0.0"
+
+
+def checked_link(answer: bytes) -> link.SerialLink:
+    return link.SerialLink(ScriptedPort(answer), "fake", hello_timeout_s=0.02)
+
+
+def test_bridge_of_this_link_version_is_accepted():
+    info = checked_link(reply_frame(link.encode_info(1, (1, 2, 3), 0x1B, 400, 0xCAFE),
+                                    link.TYPE_INFO)).check_bridge()
+    assert info == link.BridgeInfo(1, "1.2.3", "stm32f4", 0x1B, 400, 0xCAFE)
+
+
+@pytest.mark.parametrize("answer, message", [
+    (reply_frame(link.encode_info(1, link_version=2), link.TYPE_INFO),
+     "bridge speaks link version 2, this daemon speaks 1: incompatible bridge firmware 1.0.0"),
+    (reply_frame(b"\x03", link.TYPE_BRIDGE_ERROR),
+     "unknown frame type at the bridge (to HELLO: is this a packscan projector bridge"),
+    (b"", "no reply within 20 ms (to HELLO"),
+    (reply_frame(b"\x01\x02", link.TYPE_INFO), "bridge INFO of 2 bytes, expected 12"),
+    (reply_frame(b"", link.TYPE_FORWARDED), "answered HELLO with frame type 0x80, not INFO"),
+])
+def test_incompatible_bridge_is_refused_in_one_line(answer, message):
+    with pytest.raises(link.LinkError) as err:
+        checked_link(answer).check_bridge()
+    text = str(err.value)
+    assert text.startswith("projector fake: ") and "\n" not in text
+    assert message in text
+
+
+def test_open_refuses_a_port_that_is_no_bridge(tmp_path):
+    """A pty nobody answers on: the HELLO times out, and open says so in one line."""
+    import os
+    import tty
+
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    try:
+        with pytest.raises(ProjectorError) as err:
+            DLPC350Projector.open(os.ttyname(slave), reply_timeout_ms=50)
+        assert "no reply within 50 ms (to HELLO" in str(err.value)
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
+def test_twin_refuses_what_the_bridge_firmware_cannot_forward(rig):
+    _, _, projector = rig
+    with pytest.raises(ProjectorError, match="command not supported by the bridge$"):
+        projector.read(d.CMD_MAILBOX_DATA)
+    with pytest.raises(ProjectorError, match="command not supported by the bridge$"):
+        projector.command(0x1A99, b"\x00")
