@@ -116,9 +116,11 @@ class QemuBoard:
     """qemu-system-arm running the firmware ELF, halted until resume()."""
 
     def __init__(self, process: subprocess.Popen, port: str, qmp: socket.socket,
-                 workdir: tempfile.TemporaryDirectory, trace_log: Path):
+                 workdir: tempfile.TemporaryDirectory, trace_log: Path,
+                 bridge_port: str | None = None):
         self.process = process
         self.port = port
+        self.bridge_port = bridge_port  # USART3, the projector bridge (bridge=True)
         self.trace_log = trace_log
         self._qmp = qmp
         self._qmp_buf = b""
@@ -172,9 +174,10 @@ class QemuBoard:
 
 
 def spawn_qemu_board(elf: str | os.PathLike | None = None, *,
-                     timeout: float = 20.0) -> QemuBoard:
+                     timeout: float = 20.0, bridge: bool = False) -> QemuBoard:
     """Boots the firmware ELF (default: firmware/build/stm32f4-qemu/, `make firmware-elf`) in
-    `qemu-system-arm -M netduinoplus2`, USART1 on a pty, GPIO writes logged."""
+    `qemu-system-arm -M netduinoplus2`, USART1 on a pty, GPIO writes logged; with
+    `bridge`, USART3 (the projector bridge) on a second pty."""
     qemu = shutil.which("qemu-system-arm")
     if not qemu:
         raise LaunchError("qemu-system-arm: not installed")
@@ -185,7 +188,8 @@ def spawn_qemu_board(elf: str | os.PathLike | None = None, *,
     qmp_path = Path(workdir.name) / "qmp.sock"
     trace = Path(workdir.name) / "unimp.log"
     cmd = [qemu, "-M", "netduinoplus2", "-nographic", "-S", "-kernel", str(image),
-           "-serial", "pty", "-monitor", "none",
+           "-serial", "pty", *(["-serial", "null", "-serial", "pty"] if bridge else []),
+           "-monitor", "none",
            "-qmp", f"unix:{qmp_path},server=on,wait=off", "-d", "unimp", "-D", str(trace)]
     try:
         process = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
@@ -194,11 +198,11 @@ def spawn_qemu_board(elf: str | os.PathLike | None = None, *,
         workdir.cleanup()
         raise LaunchError(f"{qemu}: cannot start: {err.strerror}") from None
     try:
-        port = ""
-        while not port:
+        ports: list[str] = []
+        while len(ports) < (2 if bridge else 1):
             line = _read_line(process.stdout, timeout, "qemu-system-arm")
             found = re.search(r"char device redirected to (\S+)", line)
-            port = found.group(1) if found else ""
+            ports += [found.group(1)] if found else []
         qmp = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         qmp.settimeout(10)
         deadline = time.monotonic() + timeout
@@ -210,7 +214,7 @@ def spawn_qemu_board(elf: str | os.PathLike | None = None, *,
                 if time.monotonic() > deadline:
                     raise LaunchError("qemu: QMP socket did not appear") from None
                 time.sleep(0.05)
-        board = QemuBoard(process, port, qmp, workdir, trace)
+        board = QemuBoard(process, ports[0], qmp, workdir, trace, ports[1] if bridge else None)
         board._qmp_command("qmp_capabilities")  # the greeting line is skipped
         return board
     except BaseException:
