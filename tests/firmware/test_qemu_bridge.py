@@ -8,30 +8,17 @@ available here (see daemon/packscan/devices/HARDWARE.md)."""
 from __future__ import annotations
 
 import shutil
-import subprocess
-from pathlib import Path
 
 import pytest
 
 from packscan.devices import projector_link as link
 from packscan.devices.projector import DLPC350Projector, ProjectorError
 from packscan.devices.trigger_board import Boot, TriggerBoard
-from packscan.devices.trigger_launch import FIRMWARE_ELF, spawn_qemu_board
+from packscan.devices.trigger_launch import spawn_qemu_board
 from packscan.devices.trigger_protocol import BoardId
-
-ROOT = Path(__file__).resolve().parents[2]
 
 pytestmark = pytest.mark.skipif(shutil.which("qemu-system-arm") is None,
                                 reason="qemu-system-arm is not installed (Debian qemu-system-arm)")
-
-
-@pytest.fixture(scope="module")
-def firmware_elf() -> Path:
-    if not FIRMWARE_ELF.is_file():
-        if shutil.which("arm-none-eabi-gcc") is None:
-            pytest.skip("arm-none-eabi-gcc is not installed: cannot build the firmware ELF")
-        subprocess.run(["make", "-s", "-C", str(ROOT), "firmware-elf"], check=True, timeout=600)
-    return FIRMWARE_ELF
 
 
 def test_bridge_in_qemu_checks_version_and_bounds_every_command(firmware_elf):

@@ -10,14 +10,13 @@ tested against a register model in test_stm32_pulse_timer.c."""
 from __future__ import annotations
 
 import shutil
-import subprocess
 import time
 from pathlib import Path
 
 import pytest
 
 from packscan.devices.trigger_board import Boot, Frame, SequenceDone, TriggerBoard, TriggerConfig
-from packscan.devices.trigger_launch import FIRMWARE_ELF, spawn_qemu_board
+from packscan.devices.trigger_launch import spawn_qemu_board
 from packscan.devices.trigger_protocol import (
     OUT_CAMERA_A,
     OUT_CAMERA_B,
@@ -34,15 +33,6 @@ ALL_LOW = sum(1 << (pin + 16) for pin in PIN.values())
 
 pytestmark = pytest.mark.skipif(shutil.which("qemu-system-arm") is None,
                                 reason="qemu-system-arm is not installed (Debian qemu-system-arm)")
-
-
-@pytest.fixture(scope="module")
-def firmware_elf() -> Path:
-    if not FIRMWARE_ELF.is_file():
-        if shutil.which("arm-none-eabi-gcc") is None:
-            pytest.skip("arm-none-eabi-gcc is not installed: cannot build the firmware ELF")
-        subprocess.run(["make", "-s", "-C", str(ROOT), "firmware-elf"], check=True, timeout=600)
-    return FIRMWARE_ELF
 
 
 def _bsrr(set_mask: int = 0, clear_mask: int = 0) -> int:

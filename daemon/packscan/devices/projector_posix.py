@@ -21,12 +21,11 @@ from __future__ import annotations
 import os
 import subprocess
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Mapping
 
 from . import dlpc350 as d
 from .sim_projector import DisplayedPattern
-from .trigger_launch import POSIX_BINARY, LaunchError, _read_line, _stop
+from .trigger_launch import LaunchError, _read_line, _stop, start_posix_binary
 
 FAULTS = ("absent", "stretch-us", "stuck-sda", "nak-data", "busy", "bus-error")
 STUCK_FOREVER = 255
@@ -161,25 +160,12 @@ class PosixProjectorBridge:
 def spawn_posix_bridge(flash: Mapping[int, d.FlashImage], *, i2c_khz: int = 100,
                        binary: str | os.PathLike | None = None,
                        timeout: float = 10.0) -> PosixProjectorBridge:
-    """Starts the posix build with its bridge (default binary as :func:`.trigger_launch.
-    spawn_posix_board`: ``make firmware-posix``, or $PACKSCAN_TRIGGER_POSIX) whose
-    simulated controller's flash holds ``flash``; returns once both ptys exist."""
-    path = Path(binary or os.environ.get("PACKSCAN_TRIGGER_POSIX") or POSIX_BINARY)
-    if not path.is_file():
-        raise LaunchError(f"{path}: posix trigger board not built (run `make firmware-posix`)")
-    cmd = [str(path), "--watch-stdin", "--bridge", "--i2c-khz", str(i2c_khz)]
+    """Starts the posix build with its bridge (:func:`.trigger_launch.start_posix_binary`)
+    whose simulated controller's flash holds ``flash``; returns once both ptys exist."""
+    args = ["--bridge", "--i2c-khz", str(i2c_khz)]
     if flash:
-        cmd += ["--flash", flash_spec(flash)]
-    try:
-        process = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
-    except OSError as err:
-        raise LaunchError(f"{path}: cannot start: {err.strerror}") from None
-    try:
-        trigger_port = _read_line(process.stdout, timeout, str(path))
-        bridge_port = _read_line(process.stdout, timeout, str(path))
-    except LaunchError:
-        _stop(process)
-        raise
+        args += ["--flash", flash_spec(flash)]
+    process, (trigger_port, bridge_port) = start_posix_binary(binary, args, 2, timeout)
     return PosixProjectorBridge(process, trigger_port, bridge_port, flash)
 
 

@@ -84,31 +84,39 @@ class PosixBoard:
         self.close()
 
 
-def spawn_posix_board(binary: str | os.PathLike | None = None, *,
-                      gpio_log: str | os.PathLike | None = None,
-                      projector_feedback: bool = True, link: str | None = None,
-                      timeout: float = 10.0) -> PosixBoard:
-    """Starts the posix build (default: firmware/build/posix/, `make firmware-posix`;
-    or $PACKSCAN_TRIGGER_POSIX) and returns once its pty exists."""
+def start_posix_binary(binary: str | os.PathLike | None, args: list[str], lines: int,
+                       timeout: float) -> tuple[subprocess.Popen, list[str]]:
+    """Starts the posix build (default: firmware/build/posix/, `make firmware-posix`; or
+    $PACKSCAN_TRIGGER_POSIX) with `args`, tied to our stdin pipe; returns the process and
+    the first `lines` lines it prints (its ptys)."""
     path = Path(binary or os.environ.get("PACKSCAN_TRIGGER_POSIX") or POSIX_BINARY)
     if not path.is_file():
         raise LaunchError(f"{path}: posix trigger board not built (run `make firmware-posix`)")
-    cmd = [str(path), "--watch-stdin"]  # exits when our end of its stdin pipe closes
-    if gpio_log:
-        cmd += ["--gpio-log", str(gpio_log)]
-    if not projector_feedback:
-        cmd.append("--no-projector-feedback")
-    if link:
-        cmd += ["--link", link]
+    cmd = [str(path), "--watch-stdin", *args]  # exits when our end of its stdin pipe closes
     try:
         process = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
     except OSError as err:
         raise LaunchError(f"{path}: cannot start: {err.strerror}") from None
     try:
-        port = _read_line(process.stdout, timeout, str(path))
+        return process, [_read_line(process.stdout, timeout, str(path)) for _ in range(lines)]
     except LaunchError:
         _stop(process)
         raise
+
+
+def spawn_posix_board(binary: str | os.PathLike | None = None, *,
+                      gpio_log: str | os.PathLike | None = None,
+                      projector_feedback: bool = True, link: str | None = None,
+                      timeout: float = 10.0) -> PosixBoard:
+    """Starts the posix build (:func:`start_posix_binary`) and returns once its pty exists."""
+    args = []
+    if gpio_log:
+        args += ["--gpio-log", str(gpio_log)]
+    if not projector_feedback:
+        args.append("--no-projector-feedback")
+    if link:
+        args += ["--link", link]
+    process, (port,) = start_posix_binary(binary, args, 1, timeout)
     return PosixBoard(process, port, Path(gpio_log) if gpio_log else None)
 
 
