@@ -55,7 +55,7 @@ endforeach()
 # top), built for both bus speeds.
 foreach(khz 100 400)
   set(suite test_stm32_i2c_${khz}k)
-  add_executable(${suite} test_stm32_i2c.c bridge_rig.c ${TRG_STM32_DIR}/i2c1.c)
+  add_executable(${suite} test_stm32_i2c.c stm32_i2c_model.c bridge_rig.c ${TRG_STM32_DIR}/i2c1.c)
   target_include_directories(${suite} PRIVATE ${TRG_STM32_DIR} ${CMOCKA_INCLUDE})
   target_compile_definitions(${suite} PRIVATE TRG_HOST_REGS TRG_HOST_I2C_MODEL
     TRG_PULSE_TIMER=0 TRG_I2C_KHZ=${khz}u)
