@@ -28,3 +28,5 @@ class Reason(enum.IntFlag):
     OBJECT_NOT_FOUND = 1 << 3
     OUT_OF_VOLUME = 1 << 4
     DEVICE_FAULT = 1 << 5
+    # bits 6 (moved during capture) and 7 (exposure) belong to the acquisition
+    OTHER_REQUIREMENT = 1 << 8  # another requirement of the standard failed (stored verdict)

@@ -42,8 +42,9 @@ def figures_from_measurement(measurement: dict) -> tuple[BoxFigures | None, BoxU
 
 
 def judge_measurement(measurement: dict, recipe: Recipe, options: JudgeOptions,
-                      layers: int | None = None) -> Verdict:
-    """Verdict for a measurement dict; no box means VERDICT 4, object not found."""
+                      layers: int | None = None, gross_mass_g: float | None = None) -> Verdict:
+    """Verdict for a measurement dict; no box means VERDICT 4, object not found.
+    ``gross_mass_g``: the part's measured gross mass (GROSS_MASS_G; None or 0: none)."""
     box, unc = figures_from_measurement(measurement)
     if box is None:
         v = Verdict(result="invalid", sku=recipe.sku, recipe_index=recipe.index,
@@ -51,7 +52,7 @@ def judge_measurement(measurement: dict, recipe: Recipe, options: JudgeOptions,
                     guard_band=options.guard_band)
         v.reasons.append("object_not_found")
         return v
-    return judge(recipe, box, unc, layers, options)
+    return judge(recipe, box, unc, layers, options, gross_mass_g=gross_mass_g)
 
 
 def missing_recipe_verdict(what: str, guard_band: bool = True) -> Verdict:

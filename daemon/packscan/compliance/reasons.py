@@ -3,9 +3,12 @@
 VERDICT: 1 pass, 2 fail, 3 indeterminate, 4 no valid measurement (our result
 "invalid"). VERDICT_REASONS bits: 0 void ratio over limit, 1 layer count over limit,
 2 recipe missing or invalid, 3 object not found, 4 object out of the measuring volume
-(also used for a package outside its recipe's expected outer size), 5 device fault.
+(also used for a package outside its recipe's expected outer size), 5 device fault,
+8 another requirement of the standard (packaging mass, packaging cost, materials,
+mixing with other products; the stored verdict's ``requirements`` say which).
 Bit 0 is set whenever the void ratio is why the package is not a pass: over the limit
-(fail) or within the uncertainty of the limit (indeterminate).
+(fail) or within the uncertainty of the limit (indeterminate); bit 8 likewise for the
+other requirements.
 """
 from __future__ import annotations
 
@@ -24,6 +27,16 @@ REASONS = {
     "object_not_found": (Reason.OBJECT_NOT_FOUND, "object not found"),
     "object_out_of_range": (Reason.OUT_OF_VOLUME, "object out of the measuring volume or outside the recipe's expected outer size"),
     "device_fault": (Reason.DEVICE_FAULT, "device fault during acquisition"),
+    "packaging_mass_over_limit": (Reason.OTHER_REQUIREMENT, "packaging mass over the limit"),
+    "packaging_mass_indeterminate": (Reason.OTHER_REQUIREMENT, "packaging mass within the "
+                                     "uncertainty of its limit, or not consistent with the "
+                                     "declared net content: check by hand"),
+    "packaging_cost_over_limit": (Reason.OTHER_REQUIREMENT, "packaging cost over its share of "
+                                  "the price"),
+    "restricted_material": (Reason.OTHER_REQUIREMENT, "packaging uses a restricted material "
+                            "(precious metal or redwood)"),
+    "mixed_with_other_products": (Reason.OTHER_REQUIREMENT, "packed with other products the "
+                                  "standard does not allow"),
 }
 
 

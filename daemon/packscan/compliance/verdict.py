@@ -9,10 +9,12 @@ relative uncertainties add linearly, the upper bound for any correlation; the op
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from . import rules
-from .model import BoxFigures, BoxUncertainty, JudgeOptions, Product, Recipe, Verdict
+from .model import BoxFigures, BoxUncertainty, JudgeOptions, Product, Recipe, Requirement, Verdict
+from .requirements import other_requirements
 
 #: X is compared with the limit after removing floating-point noise at this scale
 #: (percentage points), so that a package computed to be exactly on the limit passes.
@@ -73,13 +75,16 @@ def guard_band_decision(x: float, u: float | None, limit: float, guard_band: boo
 
 
 def resolve_k(product: Product, recipe: Recipe) -> rules.KValue | None:
-    """k for a product: 2009 -> 0.6; 2021 -> the recipe's stated k, else the confirmed
-    table entry for the product's ``kind`` (or the recipe's category); None if neither."""
+    """k for a product: 2009 -> 0.6; 2021 -> the recipe's stated k, else for a tea with
+    a ``tea_kind`` Amendment 2's k of that kind, else the confirmed table entry for the
+    product's ``kind`` (or the recipe's category); None if none of these."""
     if recipe.edition == "2009":
-        return rules.KValue(rules.K_2009, "GB 23350-2009 eq. (1), seed paper")
+        return rules.KValue(rules.K_2009, rules.SOURCE_SEED)
     if product.k is not None:
-        return rules.KValue(product.k, "stated in the recipe")
-    return rules.K_TABLE_2021.get(product.kind or recipe.category)
+        return rules.KValue(product.k, rules.SOURCE_RECIPE)
+    if product.tea_kind is not None and recipe.kind_of(product) == "tea":
+        return rules.tea_k(product.tea_kind)
+    return rules.K_TABLE_2021.get(recipe.kind_of(product))
 
 
 def recipe_problems(recipe: Recipe) -> list[str]:
@@ -126,14 +131,46 @@ def _size_check(recipe: Recipe, box: BoxFigures) -> dict:
     return out
 
 
+def _void_requirement(v: Verdict, recipe: Recipe) -> Requirement:
+    source = (f"{rules.SOURCE_SEED}; limits: seed Table 1, project mission" if recipe.edition == "2009"
+              else rules.SOURCE_2021)
+    u = ("no uncertainty given" if v.uncertainty is None
+         else f"U = {v.uncertainty:.2f} pp (k = 2)")
+    decided = "guard band (ISO 14253-1)" if v.guard_band else "plain comparison, guard band off"
+    reason = {"fail": "void_ratio_over_limit"}.get(v.void_check)
+    return Requirement("void_ratio", f"void ratio at most {v.limit:g} %", v.void_check,
+                       v.void_ratio, v.limit, "%", source,
+                       f"X = {v.void_ratio:.2f} %, {u}; limit by {v.limit_basis}; {decided}",
+                       reason)
+
+
+def _layers(recipe: Recipe, layers: int | None) -> tuple[dict, Requirement]:
+    count = recipe.layers if layers is None else layers
+    limit, source = recipe.limits.layers, rules.SOURCE_RECIPE
+    if limit is None:
+        limit = rules.layer_limit(recipe.edition, recipe.category)
+        source = rules.layer_source(recipe.edition, recipe.category)
+    ok = count <= limit
+    counted = "declared in the recipe" if layers is None else "given"
+    requirement = Requirement("layers", f"at most {limit} packaging layers", "pass" if ok else "fail",
+                              count, limit, "layers", source,
+                              f"{count} layers ({counted})", None if ok else "layers_over_limit")
+    return {"count": count, "limit": limit, "ok": ok, "source": counted}, requirement
+
+
 def judge(recipe: Recipe, box: BoxFigures, uncertainty: BoxUncertainty | None,
-          layers: int | None = None, options: JudgeOptions = JudgeOptions()) -> Verdict:
+          layers: int | None = None, options: JudgeOptions = JudgeOptions(), *,
+          gross_mass_g: float | None = None) -> Verdict:
     """Judge one sales package against its recipe and edition.
 
     ``box``: the package's circumscribed cuboid (mm); ``uncertainty``: expanded (k = 2)
     uncertainty of its dimensions (mm) or None when unknown; ``layers``: counted layers
-    (None: the recipe's declared count). A package failing any one requirement fails;
-    no requirement failing but one indeterminate gives indeterminate."""
+    (None: the recipe's declared count); ``gross_mass_g``: the package's measured gross
+    mass, g (None or 0: not measured). Every requirement that applies is listed in
+    ``requirements``. A package failing any one requirement fails; no requirement
+    failing but one indeterminate gives indeterminate; a requirement that could not be
+    checked (a figure it needs is not known) does not decide and is listed in the
+    verdict's ``not_checked``."""
     v = Verdict(result="invalid", sku=recipe.sku, recipe_index=recipe.index,
                 edition=recipe.edition, category=recipe.category, guard_band=options.guard_band)
     problems = recipe_problems(recipe)
@@ -178,31 +215,30 @@ def judge(recipe: Recipe, box: BoxFigures, uncertainty: BoxUncertainty | None,
     v.figures["dimension_errors"] = options.dimensions
     v.plot_ratio = plot_ratio(commodity, vn)
 
+    if gross_mass_g:
+        v.figures["gross_mass_g"] = gross_mass_g
+
     v.void_check = guard_band_decision(v.void_ratio, v.uncertainty if options.guard_band else None,
                                        v.limit, options.guard_band)
     if options.guard_band and uncertainty is None:
         v.notes.append("the measurement states no uncertainty: the guard band cannot be applied")
-    count = recipe.layers if layers is None else layers
-    limit = rules.layer_limit(recipe.edition, recipe.category)
-    v.layers = {"count": count, "limit": limit, "ok": count <= limit,
-                "source": "declared in the recipe" if layers is None else "given"}
+    v.layers, layer_requirement = _layers(recipe, layers)
     v.size_check = _size_check(recipe, box)
+    void = _void_requirement(v, recipe)
+    if v.void_check == "indeterminate":
+        void = dataclasses.replace(void, reason="uncertainty_unknown" if options.guard_band and uncertainty is None
+                                   else "void_ratio_within_uncertainty")
+    v.requirements = [void, layer_requirement] + other_requirements(recipe, gross_mass_g, options)
 
     if not v.size_check.get("ok", True):
         v.reasons.append("object_out_of_range")
         v.notes += v.size_check["outside"]
         return v  # result stays "invalid": not a verdict on this SKU
-    if v.void_check == "fail":
-        v.reasons.append("void_ratio_over_limit")
-    elif v.void_check == "indeterminate":
-        v.reasons.append("uncertainty_unknown" if options.guard_band and uncertainty is None
-                         else "void_ratio_within_uncertainty")
-    if not v.layers["ok"]:
-        v.reasons.append("layers_over_limit")
-    if "void_ratio_over_limit" in v.reasons or "layers_over_limit" in v.reasons:
-        v.result = "fail"
-    elif v.void_check == "indeterminate":
-        v.result = "indeterminate"
-    else:
-        v.result = "pass"
+    for r in v.requirements:
+        if r.status in ("fail", "indeterminate") and r.reason and r.reason not in v.reasons:
+            v.reasons.append(r.reason)
+        if r.status == "not_checked":
+            v.notes.append(f"not checked: {r.title}: {r.why}")
+    statuses = {r.status for r in v.requirements}
+    v.result = "fail" if "fail" in statuses else "indeterminate" if "indeterminate" in statuses else "pass"
     return v

@@ -17,7 +17,8 @@ from pathlib import Path
 
 from ..compliance import rules
 from ..compliance.measurement import judge_measurement
-from ..compliance.model import JudgeOptions, Product, Recipe, SizeRange
+from ..compliance.model import JudgeOptions, LimitOverrides, Materials, Product, Recipe, SizeRange
+from ..compliance.requirements import design_failures
 from ..errors import PackscanError
 from .schema import ConfigError, Key, ListOf, MapOf, Section, parse_toml, validate
 
@@ -32,11 +33,25 @@ PRODUCT = Section({
     "unit": Key("str", doc="unit of net_content", choices=tuple(rules.NET_UNITS)),
     "pieces": Key("int", 1, "number of such pieces in the package", lo=1, hi=100000),
     "k": Key("float", None, "necessary spatial coefficient (2021; GB 23350-2021 Appendix A)", lo=1e-9),
-    "kind": Key("str", None, "k table entry to use when k is not stated (2021)",
-                choices=tuple(rules.K_TABLE_2021)),
+    "kind": Key("str", None, "what the piece is when not of the recipe's category (2021); "
+                "also the k table entry when k is not stated", choices=rules.CATEGORIES_2021),
+    "tea_kind": Key("str", None, "2021 tea: kind of tea, sets k by Amendment 2 unless k is stated",
+                    choices=rules.TEA_KINDS),
+    "value_yuan": Key("float", None, "declared value of all this product's pieces, yuan", lo=0.0),
     "v0_mm3": Key("float", None, "measured V0 of one piece's initial package (2009; written by teach)", lo=1e-9),
     "v0_uncertainty_mm3": Key("float", None, "expanded uncertainty (k = 2) of v0_mm3", lo=0.0),
 })
+
+MATERIALS = Section({name: Key("bool", None, f"the packaging uses {name.replace('_', ' ')}")
+                     for name in rules.RESTRICTED_MATERIALS},
+                    "declared restricted packaging materials", optional=True)
+
+LIMITS = Section({
+    "layers": Key("int", None, "layer limit in place of the standard's", lo=1, hi=50),
+    "packaging_mass_ratio": Key("float", None, "tea: packaging mass limit over the tea's mass", lo=1e-9),
+    "packaging_cost_share": Key("float", None, "packaging cost limit, percent of the price", lo=0.0, hi=100.0),
+    "cost_rule_above_yuan": Key("float", None, "price above which the cost rule applies", lo=0.0),
+}, "figures the recipe states in place of the reported ones", optional=True)
 
 RECIPE = Section({
     "index": Key("int", doc="stable recipe number the PLC selects (RECIPE_SELECT)", lo=0, hi=65535),
@@ -47,6 +62,11 @@ RECIPE = Section({
     "mixed_limit_basis": Key("str", None, "2021 mixed package: whose Q selects the limit",
                              choices=("largest", "smallest")),
     "notes": Key("str", "", "free text"),
+    "price_yuan": Key("float", None, "declared sales price of the package, yuan", lo=1e-9),
+    "packaging_cost_yuan": Key("float", None, "declared packaging cost, yuan", lo=0.0),
+    "packaging_mass_g": Key("float", None, "declared packaging mass, g", lo=0.0),
+    "materials": MATERIALS,
+    "limits": LIMITS,
     "size_mm": Section({"length": _range, "width": _range, "height": _range},
                        "expected outer size of the sales package", optional=True),
     "products": ListOf(PRODUCT, "what the package holds", min_count=1),
@@ -60,6 +80,8 @@ SCHEMA = Section({
         "mm3_per_ml": Key("float", rules.DEFAULT_MM3_PER_BASE_UNIT["mL"], "V0 per mL of net content", lo=1e-9),
         "dimension_errors": Key("str", "correlated", "how the box dimensions' uncertainties combine",
                                 choices=("correlated", "independent")),
+        "gross_mass_uncertainty_g": Key("float", rules.DEFAULT_GROSS_MASS_UNCERTAINTY_G,
+                                        "expanded uncertainty of a measured gross mass, g", lo=0.0),
     }, optional=True),
     "recipes": MapOf(RECIPE, "one entry per SKU", min_count=1, name_pattern=SKU_PATTERN),
 })
@@ -107,7 +129,7 @@ def _semantic_errors(name: str, r: dict) -> list[str]:
     for i, p in enumerate(products):
         pat = f"{at}.products[{i}]"
         if edition == "2009":
-            for key in ("k", "kind"):
+            for key in ("k", "kind", "tea_kind"):
                 if p[key] is not None:
                     err.append(f"{pat}.{key}: not used by the 2009 edition (k = 0.6 by eq. (1)); remove it")
         else:
@@ -115,10 +137,20 @@ def _semantic_errors(name: str, r: dict) -> list[str]:
                 if p[key] is not None:
                     err.append(f"{pat}.{key}: not used by the 2021 edition (V0 comes from the "
                                f"declared net content); remove it")
-            if p["k"] is None and (p["kind"] or category) not in rules.K_TABLE_2021:
+            kind = p["kind"] or category
+            if p["tea_kind"] is not None and kind != "tea":
+                err.append(f"{pat}.tea_kind: only for tea (this product is {kind}); remove it")
+            if p["k"] is None and p["tea_kind"] is None and kind not in rules.K_TABLE_2021:
                 err.append(f"{pat}.k: missing: state k from GB 23350-2021 Appendix A (confirmed "
                            f"table: {', '.join(f'{n} {v.k:g}' for n, v in rules.K_TABLE_2021.items())})")
     return err
+
+
+def _design_errors(recipe: Recipe) -> list[str]:
+    """A recipe that fails a requirement by its own declarations is refused, one line
+    per rule: every package of it would be excessive."""
+    return [f"recipes.{recipe.sku}: refused as non-compliant by design: {r.title} "
+            f"({r.why}; {r.source})" for r in design_failures(recipe)]
 
 
 def _recipe(name: str, r: dict) -> Recipe:
@@ -130,7 +162,10 @@ def _recipe(name: str, r: dict) -> Recipe:
     products = tuple(Product(**p) for p in r["products"])
     return Recipe(sku=name, index=r["index"], name=r["name"], edition=r["edition"],
                   category=r["category"], layers=r["layers"], products=products,
-                  size_range=size_range, mixed_limit_basis=r["mixed_limit_basis"], notes=r["notes"])
+                  size_range=size_range, mixed_limit_basis=r["mixed_limit_basis"], notes=r["notes"],
+                  price_yuan=r["price_yuan"], packaging_cost_yuan=r["packaging_cost_yuan"],
+                  packaging_mass_g=r["packaging_mass_g"], materials=Materials(**(r["materials"] or {})),
+                  limits=LimitOverrides(**(r["limits"] or {})))
 
 
 def recipes_from_document(doc: dict, file: str) -> RecipeBook:
@@ -149,11 +184,16 @@ def recipes_from_document(doc: dict, file: str) -> RecipeBook:
     if errors:
         raise ConfigError(errors)
     recipes = {name: _recipe(name, r) for name, r in value["recipes"].items()}
+    errors = [f"{file}: {e}" for recipe in recipes.values() for e in _design_errors(recipe)]
+    if errors:
+        raise ConfigError(errors)
     s = value["settings"] or {}
     options = JudgeOptions(guard_band=s.get("guard_band", True),
                            mm3_per_g=s.get("mm3_per_g", rules.DEFAULT_MM3_PER_BASE_UNIT["g"]),
                            mm3_per_ml=s.get("mm3_per_ml", rules.DEFAULT_MM3_PER_BASE_UNIT["mL"]),
-                           dimensions=s.get("dimension_errors", "correlated"))
+                           dimensions=s.get("dimension_errors", "correlated"),
+                           gross_mass_uncertainty_g=s.get("gross_mass_uncertainty_g",
+                                                          rules.DEFAULT_GROSS_MASS_UNCERTAINTY_G))
     return RecipeBook(file, recipes, options)
 
 

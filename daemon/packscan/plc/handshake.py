@@ -110,6 +110,7 @@ class Handshake:
         self.control = 0
         self.part_id = 0
         self.recipe_select = 0
+        self.gross_mass_g = 0  # GROSS_MASS_G as written; read inside accept(): that trigger's
         self._armed = False
         self._arm_writes = 0
         self.trigger_ack = False
@@ -187,9 +188,10 @@ class Handshake:
 
     # -- inputs --------------------------------------------------------------
     def write_control(self, control: int, part_id: int, recipe_select: int, now: float,
-                      accept: Callable[[int, int], bool]) -> dict[str, bool]:
-        """The PLC wrote the control block (all three registers, as they are after the
-        write). Returns which edges happened: ``{"trigger", "accepted", "result_ack",
+                      accept: Callable[[int, int], bool], gross_mass_g: int = 0) -> dict[str, bool]:
+        """The PLC wrote the control block (its registers, as they are after the write;
+        ``gross_mass_g`` is GROSS_MASS_G, which ``accept`` may read as
+        :attr:`gross_mass_g` to latch it with the trigger). Returns which edges happened: ``{"trigger", "accepted", "result_ack",
         "clear_fault", "verify_request"}``. ``control`` must have no reserved bits (the server refuses
         those writes with exception 03 before calling this)."""
         if control & ~CONTROL_MASK:
@@ -197,6 +199,7 @@ class Handshake:
         rising = control & ~self.control
         falling = self.control & ~control
         self.control, self.part_id, self.recipe_select = control, part_id, recipe_select
+        self.gross_mass_g = gross_mass_g
         events = {"trigger": False, "accepted": False, "result_ack": False,
                   "clear_fault": False, "verify_request": bool(rising & Control.VERIFY_REQUEST)}
         if rising & Control.CLEAR_FAULT:

@@ -3,8 +3,9 @@
 Everything that knows an address, a type, a bit or a meaning reads it from here: the
 Modbus server, the simulated PLC client, ``packscan plc-map`` (Markdown and JSON) and the
 tests. The binding contract is the project's ``plc-interface.md``; this module repeats
-its status block (0..27) and control block (100..102) exactly and appends, as the
-contract allows after the last register of a block:
+its status block (0..27) and control block (100..103: 103 ``GROSS_MASS_G``, the part's
+gross mass in g from an upstream checkweigher, latched with TRIGGER) exactly and
+appends, as the contract allows after the last register of a block:
 
 * 28 ``REFUSED_TRIGGERS`` — triggers raised while READY was clear (wraps at 65536);
 * 29 ``OVERRUN_COUNT`` — results not presented because the queue was full (wraps);
@@ -110,7 +111,9 @@ _BIT_MEANINGS = {
              "RECIPE_INVALID": "recipe missing or invalid",
              "OBJECT_NOT_FOUND": "object not found",
              "OUT_OF_VOLUME": "object out of the measuring volume",
-             "DEVICE_FAULT": "device fault during acquisition"},
+             "DEVICE_FAULT": "device fault during acquisition",
+             "OTHER_REQUIREMENT": "another requirement of the standard failed (see the "
+                                  "stored verdict)"},
 }
 
 
@@ -207,6 +210,9 @@ CONTROL_REGISTERS: tuple[Register, ...] = (
     Register(101, "PART_ID", "uint16", "tracking number of the part at the station, "
              "latched with TRIGGER"),
     Register(102, "RECIPE_SELECT", "uint16", "recipe index; takes effect at the next trigger"),
+    Register(103, "GROSS_MASS_G", "uint16", "optional: the part's gross mass from an upstream "
+             "checkweigher, latched with TRIGGER (0: not measured); used by mass-based "
+             "requirements of the standard", "g"),
 )
 
 REGISTERS = {r.name: r for r in STATUS_REGISTERS + CONTROL_REGISTERS}

@@ -12,7 +12,8 @@ Use::
 
 ``on_trigger(part_id, recipe_index) -> bool`` is called synchronously inside the Modbus
 request that raised TRIGGER; it must not block (start the inspection as a task and return
-True, or return False to refuse). After accepting, READY stays clear until the daemon
+True, or return False to refuse). Inside it, :attr:`PlcServer.gross_mass_g` is the
+GROSS_MASS_G (register 103) latched with that trigger. After accepting, READY stays clear until the daemon
 calls ``set_ready(True)`` again. ``on_clear_fault()`` (optional) is called on a CLEAR_FAULT
 rising edge, ``on_verify()`` (optional, must not block) on a VERIFY_REQUEST rising edge;
 ``set_verification(state, age_min)`` shows VERIFY_STATE and VERIFY_AGE_MIN. ``first_seq``: the last RESULT_SEQ presented before a restart (e.g. the
@@ -28,7 +29,7 @@ hammers this). Writes are checked in the same hook before pymodbus stores them:
 
 * function codes other than 3, 4, 6, 16 -> exception 01 (so a peer cannot, e.g., force
   listen-only mode with code 8);
-* a write touching any address outside the control block (100..102) -> exception 02,
+* a write touching any address outside the control block (100..103) -> exception 02,
   nothing changes (addresses in no block -> 02 for reads too);
 * CONTROL with a reserved bit set -> exception 03, nothing changes;
 * a request to another unit id -> exception 0B;
@@ -207,6 +208,13 @@ class PlcServer:
         age = 0xFFFF if age_min is None else max(0, min(int(age_min), 0xFFFE))
         self._change(verify_state=int(state), verify_age_min=age)
 
+    @property
+    def gross_mass_g(self) -> int:
+        """GROSS_MASS_G as the PLC last wrote it, g (0: not measured); read inside
+        ``on_trigger`` it is the value latched with that trigger."""
+        with self._lock:
+            return self._hs.gross_mass_g
+
     def loop_alive(self) -> None:
         """The inspection loop is healthy: keeps HEARTBEAT counting for ``stale_s``."""
         self._last_alive = self._clock()
@@ -305,10 +313,11 @@ class PlcServer:
         at = CONTROL_BASE - start
         block = list(registers[at:at + CONTROL_COUNT])
         block[address - CONTROL_BASE:end - CONTROL_BASE] = values
-        control, part_id, recipe = block
+        control, part_id, recipe, gross_mass_g = block
         if control & ~CONTROL_MASK:
             return ExcCodes.ILLEGAL_VALUE
-        events = self._hs.write_control(control, part_id, recipe, self._clock(), self._accept)
+        events = self._hs.write_control(control, part_id, recipe, self._clock(), self._accept,
+                                        gross_mass_g)
         if events["clear_fault"] and self._on_clear_fault is not None:
             try:
                 self._on_clear_fault()

@@ -43,6 +43,7 @@ class Trigger:
     accepted: float
     context: Any = None
     board_time_us: int | None = None  # photo-eye: the board's time of the detection
+    gross_mass_g: int | None = None  # GROSS_MASS_G latched with a PLC trigger (None: not measured)
 
 
 class CycleFault(Exception):
@@ -257,7 +258,8 @@ class InspectionCycle:
     # ------------------------------------------------------------------ triggers
     def submit(self, part_id: int, recipe_index: int, source: str = "plc",
                context: Any = None, force: bool = False,
-               board_time_us: int | None = None) -> Trigger | None:
+               board_time_us: int | None = None,
+               gross_mass_g: int | None = None) -> Trigger | None:
         """Accept a trigger (None when refused: not ready). ``force`` accepts while
         busy — for triggers that cannot be refused, e.g. the photo-eye's, whose part is
         on its way anyway; it then gets its result (VERDICT 4 when it cannot be
@@ -266,7 +268,7 @@ class InspectionCycle:
             self.refused += 1
             return None
         trigger = Trigger(self._next_index, part_id & 0xFFFF, recipe_index, source,
-                          time.monotonic(), context, board_time_us)
+                          time.monotonic(), context, board_time_us, gross_mass_g or None)
         self._next_index += 1
         future = asyncio.get_running_loop().create_future()
         self._ordered.append((trigger, future))

@@ -157,7 +157,8 @@ class Line:
         if self.cfg["cycle"]["trigger_source"] != "plc":
             return False
         context = self.conveyor.at_station(part_id) if self.conveyor is not None else None
-        return self.cycle.submit(part_id, recipe_index, "plc", context) is not None
+        return self.cycle.submit(part_id, recipe_index, "plc", context,
+                                 gross_mass_g=self.plc.gross_mass_g) is not None
 
     def _photo_eye_trigger(self, event=None) -> None:
         """PART_DETECTED: the board starts the sequence itself; the result carries
@@ -199,6 +200,11 @@ class Line:
 
     # ------------------------------------------------------------------ results
     def judge(self, measurement: dict | None, trigger: Trigger) -> dict:
+        verdict = self._judge(measurement, trigger)
+        verdict["station"] = self.station_state()  # kept with the result (the batch report)
+        return verdict
+
+    def _judge(self, measurement: dict | None, trigger: Trigger) -> dict:
         not_verified = self.verifier.gate()
         if not_verified is not None:
             return not_verified
@@ -209,7 +215,17 @@ class Line:
                                           f"in {self.recipes.path}",
                                           self.recipes.options.guard_band).to_json()
         self.plc.set_recipe_ok(True)
-        return judge_measurement(measurement, recipe, self.recipes.options).to_json()
+        return judge_measurement(measurement, recipe, self.recipes.options,
+                                 gross_mass_g=trigger.gross_mass_g).to_json()
+
+    def station_state(self) -> dict:
+        """Who judged and in what state: the station's name, its calibration, and the
+        reference-box self-check (its state and the time of the last check)."""
+        record = self.verifier.record or {}
+        return {"name": self.cfg["appliance"]["name"], "simulated": self.simulated,
+                "calibration": self.cfg["calibration"]["file"] or "simulated rig (true calibration)",
+                "self_check": self.verifier.state if self.verifier.cfg["required"] else "not required",
+                "self_check_time": record.get("time"), "self_check_passed": record.get("passed")}
 
     async def present(self, result: PartResult) -> None:
         """In trigger order: to the PLC first (the line waits for it), then the store."""

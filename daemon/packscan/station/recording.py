@@ -32,7 +32,7 @@ def result_record(result: PartResult) -> dict:
         "object_volume_mm3": m.get("volume"), "void_ratio": v.get("void_ratio"),
         "void_limit": v.get("limit"), "void_uncertainty": v.get("uncertainty"),
         "plot_ratio": v.get("plot_ratio"), "acquire_ms": result.acquire_ms,
-        "measure_ms": result.measure_ms,
+        "measure_ms": result.measure_ms, "gross_mass_g": t.gross_mass_g,
     }
     record = {
         "part_id": t.part_id, "sequence": t.index, "recipe": v.get("sku") or "",
@@ -45,9 +45,20 @@ def result_record(result: PartResult) -> dict:
     }
     if result.message:
         record["message"] = result.message
+    if v.get("requirements"):  # each requirement's outcome; why, where it is not a pass
+        record["requirements"] = [_stored_requirement(r) for r in v["requirements"]]
+    if v.get("station"):
+        record["station"] = v["station"]
     if result.truth:
         record["truth"] = result.truth
     return record
+
+
+def _stored_requirement(requirement: dict) -> dict:
+    kept = {k: requirement.get(k) for k in ("name", "status", "figure", "limit")}
+    if requirement.get("status") != "pass":
+        kept["why"] = requirement.get("why")
+    return kept
 
 
 class Recorder:

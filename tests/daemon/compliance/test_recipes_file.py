@@ -74,7 +74,8 @@ def test_lookup_by_sku_and_index(tmp_path):
 MALFORMED = [  # (replace this, with this) in BASE -> the expected error line after "FILE: "
     ('layers = 2\nsize_mm', 'layers = 2\ncolour = "red"\nsize_mm',
      "recipes.TEA.colour: unknown key (allowed: index, name, edition, category, layers, "
-     "mixed_limit_basis, notes, size_mm, products)"),
+     "mixed_limit_basis, notes, price_yuan, packaging_cost_yuan, packaging_mass_g, materials, "
+     "limits, size_mm, products)"),
     ('edition = "2021"', 'edition = "2015"',
      "recipes.TEA.edition: '2015' is not allowed (allowed: '2009', '2021')"),
     ('index = 1\n', '',

@@ -112,7 +112,7 @@ def test_worked_example_zongzi(recipe, box):
     ("grain", 3, True), ("grain", 4, False),
     ("other_food", 4, True), ("other_food", 5, False),
     ("cosmetics", 4, True), ("cosmetics", 5, False),
-    ("tea", 4, True), ("tea", 5, False),
+    ("tea", 3, True), ("tea", 4, False),  # Amendment 2 (press): tea at most 3 layers
 ])
 def test_layers_2021(recipe, box, category, layers, ok):
     v = judge(recipe("2021", category, k=1.0, layers=layers), box(100, 100, 100), None,

@@ -16,10 +16,14 @@ CONTRACT_STATUS = {"HEARTBEAT": 0, "STATUS": 1, "FAULT_CODE": 2, "RESULT_SEQ": 3
                    "VOID_RATIO": 8, "VOID_LIMIT": 10, "LENGTH_MM": 12, "WIDTH_MM": 14,
                    "HEIGHT_MM": 16, "BOX_VOLUME_CM3": 18, "OBJECT_VOLUME_CM3": 20,
                    "VOID_UNCERTAINTY": 22, "CYCLE_MS": 24, "FLOAT_TEST": 26}
-CONTRACT_CONTROL = {"CONTROL": 100, "PART_ID": 101, "RECIPE_SELECT": 102}
+CONTRACT_CONTROL = {"CONTROL": 100, "PART_ID": 101, "RECIPE_SELECT": 102, "GROSS_MASS_G": 103}
 CONTRACT_STATUS_BITS = ["READY", "BUSY", "RESULT_VALID", "FAULT", "TRIGGER_ACK", "RECIPE_OK",
                         "SIMULATED", "RESULT_OVERRUN"]
 CONTRACT_CONTROL_BITS = ["TRIGGER_ENABLE", "TRIGGER", "RESULT_ACK", "CLEAR_FAULT"]
+# VERDICT_REASONS bits this map carries (6 and 7 are the acquisition's)
+CONTRACT_REASON_BITS = {0: "VOID_RATIO_OVER_LIMIT", 1: "LAYERS_OVER_LIMIT", 2: "RECIPE_INVALID",
+                        3: "OBJECT_NOT_FOUND", 4: "OUT_OF_VOLUME", 5: "DEVICE_FAULT",
+                        8: "OTHER_REQUIREMENT"}
 
 
 def test_addresses_match_the_contract_and_appended_ones_come_after():
@@ -42,7 +46,8 @@ def test_bits_match_the_contract():
     assert control[:len(CONTRACT_CONTROL_BITS)] == CONTRACT_CONTROL_BITS
     assert [b.index for b in r.REGISTERS["CONTROL"].bits] == list(range(len(control)))
     assert control[len(CONTRACT_CONTROL_BITS):] == ["VERIFY_REQUEST"]
-    assert len(r.REGISTERS["VERDICT_REASONS"].bits) == 6
+    reasons = {b.index: b.name for b in r.REGISTERS["VERDICT_REASONS"].bits}
+    assert {i: reasons.get(i) for i in CONTRACT_REASON_BITS} == CONTRACT_REASON_BITS
 
 
 @pytest.mark.parametrize("order, expected", [("big", [0x449A, 0x5000]),

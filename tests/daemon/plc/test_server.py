@@ -82,8 +82,8 @@ def test_writes_outside_the_control_block_get_exception_02_and_change_nothing(
             client = await client_for(server)
             before = (await client.read_holding_registers(0, count=28, device_id=1)).registers
             for addr, values in [(0, [1]), (1, [0xFF]), (5, [1]), (27, [0]), (28, [9]),
-                                 (50, [1]), (99, [1]), (103, [1]), (200, [1]),
-                                 (99, [1, 1]), (102, [1, 1]), (0, [1] * 30)]:
+                                 (50, [1]), (99, [1]), (104, [1]), (200, [1]),
+                                 (99, [1, 1]), (103, [1, 1]), (0, [1] * 30)]:
                 rr = (await client.write_register(addr, values[0], device_id=1) if len(values) == 1
                       else await client.write_registers(addr, values, device_id=1))
                 assert rr.isError() and rr.exception_code == 2, (addr, values, rr)
