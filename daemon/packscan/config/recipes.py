@@ -177,6 +177,7 @@ def recipes_from_document(doc: dict, file: str) -> RecipeBook:
             if r is None:
                 continue
             errors += [f"{file}: {e}" for e in _semantic_errors(name, r)]
+            errors += [f"{file}: {e}" for e in _design_errors(_recipe(name, r))]
             if r["index"] in seen:
                 errors.append(f"{file}: recipes.{name}.index: {r['index']} is already used by "
                               f"recipes.{seen[r['index']]} (indices must be unique)")
@@ -184,9 +185,6 @@ def recipes_from_document(doc: dict, file: str) -> RecipeBook:
     if errors:
         raise ConfigError(errors)
     recipes = {name: _recipe(name, r) for name, r in value["recipes"].items()}
-    errors = [f"{file}: {e}" for recipe in recipes.values() for e in _design_errors(recipe)]
-    if errors:
-        raise ConfigError(errors)
     s = value["settings"] or {}
     options = JudgeOptions(guard_band=s.get("guard_band", True),
                            mm3_per_g=s.get("mm3_per_g", rules.DEFAULT_MM3_PER_BASE_UNIT["g"]),
