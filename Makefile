@@ -13,7 +13,8 @@ STAMPS := $(ROOT)/.stamps
 APT_PACKAGES := python3 python3-venv python3-dev build-essential cmake ninja-build \
 	pkg-config libcmocka-dev gcc-arm-none-eabi libnewlib-arm-none-eabi \
 	qemu-system-arm clang libclang-rt-14-dev libusb-1.0-0 libgl1 libgomp1 \
-	mbpoll sqlite3 socat stm32flash openocd systemd
+	mbpoll sqlite3 socat stm32flash openocd systemd \
+	fonts-dejavu-core fonts-droid-fallback poppler-utils
 
 .PHONY: help setup apt venv run test test-python bench fuzz soak clean
 help:

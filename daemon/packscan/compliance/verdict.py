@@ -242,3 +242,24 @@ def judge(recipe: Recipe, box: BoxFigures, uncertainty: BoxUncertainty | None,
     statuses = {r.status for r in v.requirements}
     v.result = "fail" if "fail" in statuses else "indeterminate" if "indeterminate" in statuses else "pass"
     return v
+
+
+def recipe_rules(recipe: Recipe, options: JudgeOptions = JudgeOptions()) -> list[Requirement]:
+    """The requirements that apply to a recipe, as they judge it (for reports): figures
+    are the recipe's own where it states them (``status`` empty; ``why`` the void-ratio
+    formula with each product's k and its source). A recipe that cannot be judged gives
+    one entry, ``recipe``, saying why."""
+    problems = recipe_problems(recipe)
+    if problems:
+        return [Requirement("recipe", "the recipe cannot be judged", "", None, None, "", "",
+                            "; ".join(problems))]
+    limit, basis = _limit(recipe)
+    ks = "; ".join(f"{p.name or f'product {i + 1}'}: k = {kv.k:g} ({kv.source})"
+                   for i, p in enumerate(recipe.products) for kv in (resolve_k(p, recipe),))
+    void = Requirement("void_ratio", f"void ratio at most {limit:g} %", "", None, limit, "%",
+                       rules.SOURCE_SEED if recipe.edition == "2009" else rules.SOURCE_2021,
+                       f"{rules.formula(recipe.edition)}; limit by {basis}; {ks}")
+    _, layers = _layers(recipe, None)
+    others = other_requirements(recipe, None, options)
+    return [void, dataclasses.replace(layers, status="")] + [
+        dataclasses.replace(r, status="", figure=None, why="") for r in others]

@@ -295,6 +295,25 @@ class ResultStore:
         out["stored"] = stored
         return out
 
+    def unverified(self, ids: list[int]) -> list[int]:
+        """Those of ``ids`` that are not stored as they were written: missing, content not
+        matching their hash, or not chained to the stored row before them (read side,
+        for reports: each row is checked on its own, beyond a break elsewhere)."""
+        if not ids:
+            return []
+        with self._lock:
+            cur = self._conn.execute(
+                f"SELECT {', '.join(chain.COLUMNS)}, hash FROM results WHERE id >= ? AND id <= ? "
+                f"ORDER BY id", (min(ids) - 1, max(ids)))
+            rows = {r[0]: r for r in cur}
+        bad = []
+        for row_id in ids:
+            row = rows.get(row_id)
+            before = chain.GENESIS if row_id == 1 else (rows[row_id - 1][-1] if row_id - 1 in rows else None)
+            if row is None or row[-2] != before or chain.row_hash(row[:-1], self._key) != row[-1]:
+                bad.append(row_id)
+        return bad
+
     def verify(self) -> tuple[bool, int | None]:
         """Check the hash chain of every stored row: (ok, first bad row id or None)."""
         ok, bad, _, _ = self.verify_detail()
