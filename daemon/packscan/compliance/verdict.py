@@ -131,13 +131,15 @@ def _size_check(recipe: Recipe, box: BoxFigures) -> dict:
     return out
 
 
-def _void_requirement(v: Verdict, recipe: Recipe) -> Requirement:
+def _void_requirement(v: Verdict, recipe: Recipe, uncertainty_known: bool) -> Requirement:
     source = (f"{rules.SOURCE_SEED}; limits: seed Table 1, project mission" if recipe.edition == "2009"
               else rules.SOURCE_2021)
     u = ("no uncertainty given" if v.uncertainty is None
          else f"U = {v.uncertainty:.2f} pp (k = 2)")
     decided = "guard band (ISO 14253-1)" if v.guard_band else "plain comparison, guard band off"
-    reason = {"fail": "void_ratio_over_limit"}.get(v.void_check)
+    reason = {"fail": "void_ratio_over_limit",
+              "indeterminate": "void_ratio_within_uncertainty" if uncertainty_known or not v.guard_band
+              else "uncertainty_unknown"}.get(v.void_check)
     return Requirement("void_ratio", f"void ratio at most {v.limit:g} %", v.void_check,
                        v.void_ratio, v.limit, "%", source,
                        f"X = {v.void_ratio:.2f} %, {u}; limit by {v.limit_basis}; {decided}",
@@ -224,11 +226,8 @@ def judge(recipe: Recipe, box: BoxFigures, uncertainty: BoxUncertainty | None,
         v.notes.append("the measurement states no uncertainty: the guard band cannot be applied")
     v.layers, layer_requirement = _layers(recipe, layers)
     v.size_check = _size_check(recipe, box)
-    void = _void_requirement(v, recipe)
-    if v.void_check == "indeterminate":
-        void = dataclasses.replace(void, reason="uncertainty_unknown" if options.guard_band and uncertainty is None
-                                   else "void_ratio_within_uncertainty")
-    v.requirements = [void, layer_requirement] + other_requirements(recipe, gross_mass_g, options)
+    v.requirements = ([_void_requirement(v, recipe, uncertainty is not None), layer_requirement]
+                      + other_requirements(recipe, gross_mass_g, options))
 
     if not v.size_check.get("ok", True):
         v.reasons.append("object_out_of_range")

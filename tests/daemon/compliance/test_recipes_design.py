@@ -147,25 +147,3 @@ def test_zongzi_values_not_declared_load_and_are_not_checked(tmp_path):
     _, book = load(tmp_path, text)
     v = judge(book.by_sku("ZONG"), BoxFigures(300, 200, 150), None, options=book.options)
     assert "zongzi_with_cheaper" in v.to_json()["not_checked"]
-
-
-def test_2009_recipes_take_no_tea_kind(tmp_path):
-    text = MOONCAKE + '''
-[recipes.OLD]
-index = 9
-edition = "2009"
-category = "pastry"
-layers = 2
-
-[[recipes.OLD.products]]
-net_content = 60.0
-unit = "g"
-tea_kind = "other"
-v0_mm3 = 5000.0
-'''
-    path = tmp_path / "recipes.toml"
-    path.write_text(text, encoding="utf-8")
-    with pytest.raises(ConfigError) as info:
-        load_recipes(path)
-    assert str(info.value) == (f"{path}: recipes.OLD.products[0].tea_kind: not used by the 2009 "
-                               f"edition (k = 0.6 by eq. (1)); remove it")

@@ -91,6 +91,8 @@ MALFORMED = [  # (replace this, with this) in BASE -> the expected error line af
      "rule for which piece's net content selects the limit (allowed: 'largest', 'smallest')"),
     ('pieces = 6', 'pieces = 6\nk = 0.6',
      "recipes.OLD.products[0].k: not used by the 2009 edition (k = 0.6 by eq. (1)); remove it"),
+    ('pieces = 6', 'pieces = 6\ntea_kind = "other"',
+     "recipes.OLD.products[0].tea_kind: not used by the 2009 edition (k = 0.6 by eq. (1)); remove it"),
     ('unit = "g"\n\n[recipes.OLD]', 'unit = "g"\nv0_mm3 = 5.0\n\n[recipes.OLD]',
      "recipes.TEA.products[0].v0_mm3: not used by the 2021 edition (V0 comes from the declared "
      "net content); remove it"),
