@@ -91,7 +91,7 @@ def test_a_broken_chain_is_said_on_page_one(capsys, tmp_path, batch):
     page_one = out.read_text(encoding="utf-8").split("<h2>")[0]
     assert code == 0 and "HASH CHAIN BROKEN" in stdout
     assert "HASH CHAIN BROKEN: row 13: content does not match its hash (edited)" in page_one
-    assert "do not match their stored hash or chain: rows 13" in page_one
+    assert "do not match their stored hash or chain: row(s) 13" in page_one
     assert "Hash chain verified" not in page_one
 
 
@@ -137,3 +137,18 @@ def test_errors_are_one_line(capsys, tmp_path, monkeypatch, batch, argv, message
                  *[x for kv in args.items() for x in kv]])
     out, err = capsys.readouterr()
     assert code == 2 and out == "" and err.count("\n") == 1 and message in err, err
+
+
+def test_chinese_recipe_names_are_drawn(capsys, tmp_path):
+    """The shipped TEA-WUYI-150 (武夷岩茶, a named tea: k 20): the CJK font is embedded."""
+    if shutil.which("pdftotext") is None:
+        pytest.skip("pdftotext (Debian poppler-utils) not installed: make test installs it")
+    data = tmp_path / "data"
+    build_store(data, 5, sku="TEA-WUYI-150", index=7, keep_rejects=False)
+    out = tmp_path / "r.pdf"
+    code = main(["report", "--sku", "TEA-WUYI-150", "--from", str(START), "--out", str(out),
+                 "--data", str(data), "--recipes", SHIPPED])
+    assert code == 0
+    page_one = subprocess.run(["pdftotext", "-f", "1", "-l", "1", str(out), "-"], capture_output=True,
+                              text=True, check=True).stdout
+    assert "武夷岩茶 gift tin, 150 g" in page_one

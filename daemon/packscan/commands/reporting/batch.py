@@ -208,7 +208,7 @@ def page_one_warnings(report: BatchReport) -> list[str]:
         shown = ", ".join(str(i) for i in chain.covered_bad[:10])
         more = "" if len(chain.covered_bad) <= 10 else f" and {len(chain.covered_bad) - 10} more"
         out.append(f"{len(chain.covered_bad)} result(s) of this period do not match their stored "
-                   f"hash or chain: rows {shown}{more}")
+                   f"hash or chain: row(s) {shown}{more}")
     bad = {s: n for s, n in report.self_check.by_state.items() if s in BAD_SELF_CHECK}
     failed_checks = [t for t, passed in report.self_check.checks if passed is False]
     if bad or failed_checks:
@@ -242,8 +242,8 @@ def gather(store: ResultStore, book: RecipeBook, sku: str, since: float, until: 
     report = BatchReport(
         sku=sku, recipe=recipe, recipes_file=book.path, since=since, until=until,
         generated=_utc(now), data_dir=str(store.data_dir),
-        stations=tuple(dict.fromkeys(((r.get("extra") or {}).get("station") or {}).get("name", "not recorded")
-                                     for r in rows)),
+        stations=tuple(dict.fromkeys(name for r in rows
+                                     if (name := ((r.get("extra") or {}).get("station") or {}).get("name")))),
         results=results, counts=verdicts, reasons=reasons, requirements=requirements,
         distribution=distribution(results), worst=[(r, capture_picture(r.capture)) for r in ranked],
         uncertainty=uncertainty_summary(results),

@@ -63,7 +63,7 @@ def _page_one(r: BatchReport) -> Section:
     recipe = r.recipe
     rows = [("SKU", r.sku), ("product", recipe.name if recipe else "-"),
             ("period", period_text(r)), ("results", str(len(r.results))),
-            ("station", ", ".join(r.stations) or "-"), ("results store", r.data_dir),
+            ("station", ", ".join(r.stations) or "not recorded"), ("results store", r.data_dir),
             ("standard", rules.RULES_NAME.get(recipe.edition, "-") if recipe else "-"),
             ("report made", r.generated)]
     s.blocks.append(Table(("", ""), tuple(rows), (1, 4)))
@@ -75,6 +75,15 @@ def _page_one(r: BatchReport) -> Section:
                              f"{d.median:.2f} %, mean {d.mean:.2f} %, max {d.maximum:.2f} %; "
                              f"{d.over_limit} over the limit ({', '.join(f'{x:g} %' for x in d.limits)})."))
     return s
+
+
+def _box(reference) -> str:
+    if isinstance(reference, dict):
+        reference = [reference.get(k) for k in ("length", "width", "height")]
+    try:
+        return " x ".join(f"{float(x):g}" for x in reference) + " mm"
+    except (TypeError, ValueError):
+        return str(reference)
 
 
 def _share(n: int, total: int) -> str:
@@ -98,8 +107,8 @@ def _station(r: BatchReport) -> Section:
         errors = ", ".join(f"{k[0].upper()} {v:+.2f} mm" for k, v in err.items()) or last.get("message", "-")
         s.blocks.append(Text(f"Last reference-box check in the data folder: {last.get('time')}, "
                              f"{'passed' if last.get('passed') else 'FAILED'}; errors {errors} "
-                             f"(tolerance {_num(last.get('tolerance_mm'), 'g', ' mm')}; reference "
-                             f"{last.get('reference')})"))
+                             f"(tolerance {_num(last.get('tolerance_mm'), 'g', ' mm')}; reference box "
+                             f"{_box(last.get('reference'))})"))
     else:
         s.blocks.append(Text("No reference-box check record in the data folder."))
     return s
@@ -186,9 +195,9 @@ def _hashes(r: BatchReport) -> Section:
                          f"--data {r.data_dir} --verify; packscan results --since ... --until ... --csv "
                          f"lists each result's hash.", "small"))
     bad = set(r.chain.covered_bad)
-    rows = tuple((str(c.id), c.time_utc[:19], c.verdict[:13], c.hash + ("  BAD" if c.id in bad else ""))
+    rows = tuple((str(c.id), c.time_utc[:19], c.verdict, c.hash + ("  BAD" if c.id in bad else ""))
                  for c in r.results)
-    s.blocks.append(Table(("id", "time (UTC)", "verdict", "hash (SHA-256)"), rows, (0.6, 1.8, 1.2, 6.4), mono=True))
+    s.blocks.append(Table(("id", "time (UTC)", "verdict", "hash (SHA-256)"), rows, (0.6, 2.1, 1.6, 7.2), mono=True))
     return s
 
 

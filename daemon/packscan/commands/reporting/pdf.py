@@ -107,20 +107,29 @@ def _table(pdf: _Pdf, block: Table) -> None:
 
 
 def _mono_table(pdf: _Pdf, block: Table) -> None:
-    """Fixed-width columns in the mono face, all rows in one text block (fpdf2 breaks the
-    pages): a thousand rows cost one call, not four thousand."""
+    """Fixed-width columns in the mono face, one text run per row placed by hand: a
+    thousand rows cost a thousand plain text operations, no line breaking."""
     chars = (pdf.w - 2 * MARGIN) / (MONO_SIZE * 0.6 * 25.4 / 72)  # DejaVu Sans Mono: 0.6 em
     widths = [int(chars * w / sum(block.widths)) for w in block.widths]
+    step, bottom = 3.3, pdf.h - pdf.b_margin
 
     def line(values) -> str:
         return "".join(v.ljust(w) for v, w in zip(values, widths)).rstrip()
 
-    pdf.set_font("mono", "B", MONO_SIZE)
-    pdf.cell(0, 3.4, line(block.header), new_x=XPos.LMARGIN, new_y=YPos.NEXT)
-    pdf.set_font("mono", "", MONO_SIZE)
-    pdf.multi_cell(0, 3.3, "\n".join(line(r) for r in block.rows), align="L", new_x=XPos.LMARGIN,
-                   new_y=YPos.NEXT)
-    pdf.ln(2)
+    def header() -> float:
+        pdf.set_font("mono", "B", MONO_SIZE)
+        pdf.text(MARGIN, pdf.get_y() + step - 0.8, line(block.header))
+        pdf.set_font("mono", "", MONO_SIZE)
+        return pdf.get_y() + step
+
+    y = header()
+    for row in block.rows:
+        if y + step > bottom:
+            pdf.add_page()
+            y = header()
+        pdf.text(MARGIN, y + step - 0.8, line(row))
+        y += step
+    pdf.set_y(y + 2)
 
 
 def _histogram(pdf: _Pdf, block: Histogram) -> None:
