@@ -16,7 +16,7 @@ from pymodbus.client import AsyncModbusTcpClient
 HEARTBEAT, STATUS, FAULT_CODE, RESULT_SEQ, RESULT_PART_ID, VERDICT, VERDICT_REASONS = range(7)
 RECIPE_ACTIVE, VOID_RATIO, VOID_LIMIT, LENGTH_MM, WIDTH_MM, HEIGHT_MM = 7, 8, 10, 12, 14, 16
 BOX_VOLUME_CM3, OBJECT_VOLUME_CM3, VOID_UNCERTAINTY, CYCLE_MS, FLOAT_TEST = 18, 20, 22, 24, 26
-CONTROL, PART_ID, RECIPE_SELECT = 100, 101, 102
+CONTROL, PART_ID, RECIPE_SELECT, GROSS_MASS_G = 100, 101, 102, 103
 READY, BUSY, RESULT_VALID, FAULT, TRIGGER_ACK = 1, 2, 4, 8, 16
 TRIGGER_ENABLE, TRIGGER, RESULT_ACK = 1, 2, 4
 
@@ -75,12 +75,15 @@ class ContractPlc:
     async def enable(self) -> None:
         await self.write(CONTROL, TRIGGER_ENABLE)
 
-    async def inspect(self, part_id: int, recipe: int) -> ContractResult:
-        """One whole handshake: trigger, ack, wait for the result, read, acknowledge."""
+    async def inspect(self, part_id: int, recipe: int, gross_mass_g: int | None = None) -> ContractResult:
+        """One whole handshake: trigger, ack, wait for the result, read, acknowledge
+        (``gross_mass_g``: the checkweigher's mass, written to GROSS_MASS_G first)."""
         before = await self.wait_status(READY, READY, "READY")
         seq0 = before[RESULT_SEQ]
         await self.write(PART_ID, part_id)
         await self.write(RECIPE_SELECT, recipe)
+        if gross_mass_g is not None:
+            await self.write(GROSS_MASS_G, gross_mass_g)
         start = time.monotonic()
         await self.write(CONTROL, TRIGGER_ENABLE | TRIGGER)
         await self.wait_status(TRIGGER_ACK, TRIGGER_ACK, "TRIGGER_ACK")

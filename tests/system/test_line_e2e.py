@@ -11,6 +11,7 @@ from .simline import need_posix_board, need_qemu, run, sim_config
 
 PARTS = 6
 LIMIT_MARGIN_PP = 2.0  # "away from the limit": the true void ratio this far from it
+GROSS_MASS = 700  # g, as a checkweigher upstream writes it to GROSS_MASS_G
 
 
 async def inspect_parts(cfg_path, parts: int, word_order: str):
@@ -30,7 +31,7 @@ async def inspect_parts(cfg_path, parts: int, word_order: str):
         assert plc.float_at(regs, FLOAT_TEST, other) != 1234.5
         beat0 = regs[HEARTBEAT]
 
-        for address in (0, 1, 5, 27, 50, 99, 103, 200):  # outside the control block
+        for address in (0, 1, 5, 27, 50, 99, 104, 200):  # outside the control block
             rr = await plc.client.write_register(address, 1, device_id=1)
             assert rr.isError() and rr.exception_code == 2, (address, rr)
         rr = await plc.client.write_registers(99, [0, 0], device_id=1)  # straddles 100
@@ -40,7 +41,8 @@ async def inspect_parts(cfg_path, parts: int, word_order: str):
         await plc.enable()
         results = []
         for i in range(parts):
-            results.append(await plc.inspect(part_id=1000 + i, recipe=_recipe_of_next(line)))
+            results.append(await plc.inspect(part_id=1000 + i, recipe=_recipe_of_next(line),
+                                             gross_mass_g=GROSS_MASS + i))
         await asyncio.sleep(0.5)
         assert (await plc.read(0, 1))[0] != beat0  # HEARTBEAT advances
         await plc.write(CONTROL, 0)
@@ -64,6 +66,10 @@ def check_results(results, line_results, parts: int):
     seqs = [r.seq for r in results]
     assert all((b - a) % 65536 == 1 for a, b in zip(seqs, seqs[1:])), seqs
     assert [r.trigger.part_id for r, _ in line_results] == [1000 + i for i in range(parts)]
+    # the checkweigher's GROSS_MASS_G is latched with each trigger and reaches the judge
+    assert [r.trigger.gross_mass_g for r, _ in line_results] == [GROSS_MASS + i for i in range(parts)]
+    assert all(r.verdict["figures"]["gross_mass_g"] == GROSS_MASS + i
+               for i, (r, _) in enumerate(line_results) if r.verdict.get("figures"))
     judged = 0
     for plc_result, (result, truth) in zip(results, line_results):
         assert plc_result.verdict == result.verdict_code
