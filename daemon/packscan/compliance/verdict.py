@@ -207,6 +207,11 @@ def judge(recipe: Recipe, box: BoxFigures, uncertainty: BoxUncertainty | None,
             v0_i = p.pieces * p.q * options.mm3_per(p.base_unit)
             terms.append({"name": p.name, "pieces": p.pieces, "q": p.q, "unit": p.base_unit,
                           "v0_mm3": v0_i, "k": kv.k, "k_source": kv.source})
+            if p.k is None and p.tea_kind is None and recipe.kind_of(p) == "tea":
+                v.notes.append(f"{p.name or 'tea'}: tea_kind not stated: k = {kv.k:g} (other tea); "
+                               f"Amendment 2 gives pressed tea {rules.TEA_K_2025['pressed']:g}, named "
+                               f"teas {rules.TEA_K_2025['named']:g}, substitute teas "
+                               f"{rules.TEA_K_2025['substitute']:g}: state it in the recipe")
         kv0 = [(t["k"], t["v0_mm3"]) for t in terms]
         v.void_ratio = void_ratio_2021(vn, kv0)
         if u_vn is not None:

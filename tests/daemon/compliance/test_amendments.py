@@ -297,3 +297,10 @@ def test_an_out_of_range_package_is_still_no_verdict(recipe, box):
     v = judge(recipe("2021", "tea", packaging_mass_g=1e6, size_range=SizeRange((10, 20), None, None)),
               box(100, 100, 100), None, options=PLAIN)
     assert v.result == "invalid" and v.reasons == ["object_out_of_range"]
+
+
+def test_a_tea_without_its_kind_says_so(recipe, box):
+    v = judge(recipe("2021", "tea", q=100.0), box(100, 100, 130), None, options=PLAIN)
+    assert any("tea_kind not stated: k = 13" in n and "pressed tea 9" in n for n in v.notes)
+    v = judge(recipe("2021", "tea", q=100.0, tea_kind="other"), box(100, 100, 130), None, options=PLAIN)
+    assert not any("tea_kind" in n for n in v.notes)
