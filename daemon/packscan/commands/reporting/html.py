@@ -18,7 +18,7 @@ table.mono td { font-family: "DejaVu Sans Mono", monospace; font-size: 8pt; bord
 p.warning { color: #b00020; font-weight: bold; border: 1px solid #b00020; padding: 4px; }
 p.ok { color: #006e32; border: 1px solid #006e32; padding: 4px; }
 p.small { font-size: 8pt; color: #444; }
-figure { display: inline-block; width: 46%; margin: 0.5em 1%; } figure img { width: 100%; }
+figure { display: inline-block; width: 31%; margin: 0.5em 1%; vertical-align: top; } figure img { width: 100%; }
 .missing { height: 10em; border: 1px dashed #888; }
 .sign { display: inline-block; width: 30%; margin-right: 3%; vertical-align: top; }
 .sign div { border-bottom: 1px solid #000; height: 2.2em; font-size: 7pt; color: #444; }
@@ -36,7 +36,8 @@ def _table(block: Table) -> str:
     head = ("<tr>" + "".join(f"<th>{escape(h)}</th>" for h in block.header) + "</tr>"
             if any(block.header) else "")
     body = "".join("<tr>" + "".join(f"<td>{escape(v)}</td>" for v in row) + "</tr>" for row in block.rows)
-    return f"<table{cls}>{head}{body}</table>"
+    cols = "".join(f'<col style="width:{100 * w / sum(block.widths):.1f}%">' for w in block.widths)
+    return f"<table{cls}><colgroup>{cols}</colgroup>{head}{body}</table>"
 
 
 def _histogram(block: Histogram) -> str:
