@@ -1,7 +1,13 @@
 """Measurement benchmarks (figures printed, never asserted).
 
 1. decode: ours against a plain numpy N-step decoder, same 14 images (1280x800);
-2. pipeline: ``timings_ms`` of ``measure_capture`` and of the ``packscan measure`` CLI;
+2. pipeline: ``timings_ms`` of ``measure_capture`` and of the ``packscan measure`` CLI, and
+   the same runs interleaved with the decode of a base revision (``PACKSCAN_BENCH_BASE``,
+   default ``main``) loaded from git as a module: both times from one run;
+2b. decode of Gray + two 3-step periods under projector responses off the declared gamma
+   (simulated; against the ideal decode of the same images), ours and the base's;
+2c. the real set kamino_object2 (when ``../shared`` is there): ours and the base's
+   against an independent decoder, fringe-order jumps, roughness;
 3. volume: ours (seed's Delaunay with peripheral removal, quadric normals, joggled
    qhull) against Open3D Poisson reconstruction and plain scipy Delaunay on the same
    closed clouds — the seed's Table 3 comparison;
@@ -10,6 +16,7 @@
 """
 from __future__ import annotations
 
+import functools
 import json
 import os
 import statistics
@@ -82,9 +89,72 @@ def bench_decode(capture) -> None:
           f"target <= 30 ms")
 
 
+BASE_REVISION = os.environ.get("PACKSCAN_BENCH_BASE", "main")
+REPO = Path(__file__).resolve().parents[2]
+KAMINO = REPO.parent / "shared" / "data" / "real" / "kamino_object2"
+
+
+@functools.lru_cache(maxsize=1)
+def base_decode_camera():
+    """``decode_camera`` of :data:`BASE_REVISION`'s ``measure/decode.py``, loaded from git
+    beside ours and called as ours is (None where git or the revision is missing)."""
+    import importlib.util
+
+    try:
+        source = subprocess.run(["git", "-C", str(REPO), "show",
+                                 f"{BASE_REVISION}:daemon/packscan/measure/decode.py"],
+                                capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    name = "packscan.measure._bench_base_decode"
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "decode.py").write_text(source)
+        spec = importlib.util.spec_from_file_location(name, Path(tmp) / "decode.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module  # its relative imports resolve in packscan.measure
+        spec.loader.exec_module(module)
+
+    def decode_camera(images, patterns, projector_size, options=None, gamma=1.0, responses=None):
+        try:
+            out = module.decode_camera(images, patterns, projector_size, options, gamma, responses)
+        except TypeError:  # a revision before the declared gamma and fitted responses
+            out = module.decode_camera(images, patterns, projector_size, options)
+        for axis in out.values():
+            if not hasattr(axis, "response"):
+                axis.response = None
+        return out
+
+    return decode_camera
+
+
 def bench_pipeline(capture) -> None:
     from packscan.capture import write_capture
     from packscan.measure import measure_capture
+    from packscan.measure import points as points_module
+
+    base = base_decode_camera()
+    if base is None:
+        print(f"base revision {BASE_REVISION!r} not found in git: no side-by-side pipeline time")
+    else:
+        ours = points_module.decode_camera
+        runs: dict[str, list] = {"ours": [], "base": []}
+        cpu: dict[str, list] = {"ours": [], "base": []}
+        try:
+            for _ in range(15):  # interleaved, so that the machine's load hits both alike
+                for name, fn in (("ours", ours), ("base", base)):
+                    points_module.decode_camera = fn
+                    start = time.process_time()
+                    runs[name].append(measure_capture(capture).timings_ms)
+                    cpu[name].append((time.process_time() - start) * 1000.0)
+        finally:
+            points_module.decode_camera = ours
+        med = {n: {k: statistics.median(r[k] for r in rs) for k in ("decode", "total")} for n, rs in runs.items()}
+        cpu_med = {n: statistics.median(c) for n, c in cpu.items()}
+        print(f"measure_capture, ours against {BASE_REVISION}'s decode, 15 interleaved runs each: "
+              f"total {med['ours']['total']:.1f} ms vs {med['base']['total']:.1f} ms "
+              f"({100 * (med['ours']['total'] / med['base']['total'] - 1):+.1f} %), decode "
+              f"{med['ours']['decode']:.1f} vs {med['base']['decode']:.1f} ms, CPU time {cpu_med['ours']:.1f} vs "
+              f"{cpu_med['base']:.1f} ms ({100 * (cpu_med['ours'] / cpu_med['base'] - 1):+.1f} %); target within 10 %")
 
     runs, cpu = [], []
     for _ in range(9):
@@ -109,6 +179,94 @@ def bench_pipeline(capture) -> None:
             reads.append(doc["timings_ms"]["read"])
         print(f"packscan measure CLI, median of 5: timings_ms.total {statistics.median(totals):.1f} ms, "
               f"read {statistics.median(reads):.1f} ms (reported apart)")
+
+
+def bench_gray_response() -> None:
+    from packscan.capture.patterns import gray_phase_sequence, with_flats
+    from packscan.measure.decode import decode_camera
+    from tests.daemon.measure.measure_synthetic import (
+        coordinate_field,
+        ideal_decode,
+        power_response,
+        render,
+        srgb_response,
+    )
+
+    patterns = with_flats(gray_phase_sequence("u", 1920, 100, 3, complementary=False, inverted_too=True,
+                                              finer=[200 / 3]))
+    cases = [("0.93 v^2.5 + 0.02, declared 1.0", power_response(2.5, 0.93, 0.02), 1.0),
+             ("same, albedo 0.4 and noise 2 grey", power_response(2.5, 0.93, 0.02), 1.0),
+             ("v^2.0, declared 2.2", power_response(2.0), 2.2),
+             ("v^1.2, declared 1.0", power_response(1.2), 1.0),
+             ("sRGB curve, declared 2.2", srgb_response, 2.2),
+             ("0.9 v^2.5 + 0.05 sin^2(pi v), declared 1.0",
+              lambda v: 0.9 * v ** 2.5 + 0.05 * np.sin(np.pi * v) ** 2, 1.0),
+             ("linear, declared 1.0", None, 1.0)]
+    base = base_decode_camera()
+    s_u = coordinate_field(300, 400, 1920, np.random.default_rng(0))
+    edges = np.abs(np.mod(s_u + 50.0, 100.0) - 50.0) < 2.0
+    print("Gray (100 px cells, with inverses) + 3-step at 100 and 66.7 px + white/black, 300x400 px, "
+          "1.5 projector px per pixel, noise 0.8 grey; against the ideal decode (finest set, true response, "
+          "true order) on pixels with B >= 20; targets: 98 % within 0.5 px, order errors < 0.1 % at Gray edges")
+    for label, response, declared in cases:
+        dark = label.startswith("same, albedo")
+        images = render(patterns, s_u, response=response, footprint=1.5, albedo=0.4 if dark else 0.8,
+                        noise=2.0 if dark else 0.8, rng=np.random.default_rng(1))
+        ideal, modulation = ideal_decode(images, patterns, s_u, "u", response)
+        good = modulation >= 20.0
+        for name, fn in (("ours", decode_camera), (BASE_REVISION, base)):
+            if fn is None:
+                continue
+            dec = fn(images, patterns, (1920, 1080), None, declared)["u"]
+            err = np.abs(dec.s - ideal)[good]
+            order = good & (np.abs(dec.s - s_u) > 0.25 * dec.finest_period)
+            fit = getattr(dec, "response", None)
+            extra = (f", fitted gamma {fit.gamma:.3f} ({'used' if fit.used else 'not used'}), "
+                     f"harmonic refinement {dec.refinement_px:.2f} px" if fit is not None else "")
+            print(f"  {label:44s} {name:5s} finest {dec.finest_period:5.1f} px: within 0.5 px "
+                  f"{100 * np.mean(err < 0.5):6.2f} %, p99 {np.nanpercentile(err, 99):6.3f} px; order errors "
+                  f"{100 * order.mean():.3f} % ({100 * order[edges].mean():.2f} % of edge pixels){extra}")
+
+
+def bench_real_decode() -> None:
+    if not KAMINO.is_dir():
+        print(f"real set kamino_object2 absent ({KAMINO.name}): skipped")
+        return
+    from packscan.capture import read_capture
+    from packscan.measure.decode import decode_camera
+    from tests.daemon.measure.decode_reference import order_jumps, reference_decode, tile_roughness
+
+    capture = read_capture(KAMINO)
+    images = capture.images["cam0"]
+    base = base_decode_camera()
+    decodes = {}
+    for name, fn in (("ours", decode_camera), (BASE_REVISION, base)):
+        if fn is not None:
+            decodes[name] = fn(images, capture.patterns, capture.projector.size, None, capture.projector.gamma)
+            ms = _median_ms(lambda: fn(images, capture.patterns, capture.projector.size, None,
+                                       capture.projector.gamma), 3)
+            print(f"kamino_object2 ({images.shape[2]}x{images.shape[1]}, 32 images), {name} decode {ms:.0f} ms")
+    for axis in ("u", "v"):
+        reference = reference_decode(images, capture.patterns, axis)
+        common = reference.good.copy()
+        for dec in decodes.values():
+            common &= np.isfinite(dec[axis].s)
+        print(f"  axis {axis}: independent decoder (float64, harmonic fit of the two sets' disagreement, "
+              f"beat order) valid on {100 * reference.good.mean():.1f} %; roughness of the reference on the "
+              f"pixels all decode: {tile_roughness(np.where(common, reference.s, np.nan)):.3f} px")
+        for name, dec in decodes.items():
+            d = dec[axis]
+            both = np.isfinite(d.s) & reference.good
+            diff = np.abs(d.s - reference.s)[both]
+            fit = getattr(d, "response", None)
+            extra = (f"; fitted gamma {fit.gamma:.3f} gain {fit.gain:.3f} floor {fit.floor:.3f} "
+                     f"({'used' if fit.used else 'not used'}), harmonic refinement {d.refinement_px:.2f} px"
+                     if fit is not None else "")
+            print(f"    {name:5s} finest {d.finest_period:5.1f} px, valid {100 * d.valid.mean():.1f} %: vs reference "
+                  f"within 0.5 px {100 * np.mean(diff < 0.5):.2f} %, within 1 px {100 * np.mean(diff < 1):.2f} %, "
+                  f"median {np.median(diff):.3f} px, p99 {np.percentile(diff, 99):.2f} px; order jumps "
+                  f"{100 * order_jumps(d.s, 200 / 3):.4f} %; roughness (48 px tiles, cubic) "
+                  f"{tile_roughness(np.where(common, d.s, np.nan)):.3f} px{extra}")
 
 
 def _closed_clouds(rng):
@@ -225,6 +383,8 @@ def main() -> None:
     capture = render_capture(scene_by_name("box"), default_rig(), seed=0)
     bench_decode(capture)
     bench_pipeline(capture)
+    bench_gray_response()
+    bench_real_decode()
     bench_volume()
     bench_accuracy()
     bench_scaling()

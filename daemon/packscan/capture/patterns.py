@@ -239,17 +239,24 @@ def hierarchical_sequence(axis: str, extent: int, periods: Sequence[float], step
 
 
 def gray_phase_sequence(axis: str, extent: int, period: float, steps: int = 4,
-                        complementary: bool = True, inverted_too: bool = False
-                        ) -> list[Pattern]:
+                        complementary: bool = True, inverted_too: bool = False,
+                        finer: Sequence[float] = ()) -> list[Pattern]:
     """A phase set plus a Gray code of its fringe order.
 
     ``complementary``: the Gray stripe is half the period (one extra bit) — the
     complementary scheme that resolves stripe-edge errors. ``inverted_too`` adds each
-    Gray image's inverse (per-pixel thresholds instead of the phase mean).
+    Gray image's inverse (per-pixel thresholds instead of the phase mean). ``finer``:
+    further phase sets (periods below ``period``), each unwrapped with the one before
+    it — e.g. 100 and 66.7 px under a Gray code of 100 px cells, as OpenCV-style
+    captures are.
     """
+    if any(not 0 < p < period for p in finer):
+        raise PackscanError(f"gray sequence: finer periods {list(finer)} must lie in (0, {period:g}) px")
     width = period / 2.0 if complementary else float(period)
     bits = max(1, math.ceil(math.log2(extent / width)))
     seq: list[Pattern] = list(phase_set(axis, period, steps))
+    for fine in sorted(finer, reverse=True):
+        seq.extend(phase_set(axis, fine, steps))
     for b in range(bits):
         seq.append(GrayPattern(axis, bits, b, width, False))
         if inverted_too:

@@ -113,7 +113,8 @@ def decode_capture(capture: Capture, options: MeasureOptions | None = None) -> d
     out: dict[str, np.ndarray] = {}
     for cam in capture.cameras:
         images = _images_of(capture, cam.name)
-        axes = decode_camera(images, capture.patterns, capture.projector.size, options)
+        axes = decode_camera(images, capture.patterns, capture.projector.size, options,
+                             capture.projector.gamma)
         for axis, dec in axes.items():
             out[f"{cam.name}_{axis}"] = dec.s
         finest = min(axes.values(), key=lambda d: d.finest_period)

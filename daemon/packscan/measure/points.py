@@ -237,10 +237,10 @@ def camera_points(images: np.ndarray, patterns: list[Pattern], camera: Camera,
     height, width = images.shape[1:]
     x0 = y0 = 0
     x1, y1 = width, height
-    other = None
+    other = preview = None
     step = max(1, int(options.roi_step))
     if belt and step > 1:
-        preview = decode_camera(images[:, ::step, ::step], patterns, projector.size, options)
+        preview = decode_camera(images[:, ::step, ::step], patterns, projector.size, options, projector.gamma)
         valid = _valid_of(preview)
         pixels = np.zeros((0, 2), np.int32)
         if valid.any():
@@ -256,7 +256,8 @@ def camera_points(images: np.ndarray, patterns: list[Pattern], camera: Camera,
         if not lut.identity and len(preview) == 1:
             other = _other_coordinate_hint(preview, sub[1], valid, step, projector, (x0, y0, x1, y1))
     region = images[:, y0:y1, x0:x1]
-    dec = decode_camera(region, patterns, projector.size, options)
+    fitted = {axis: d.response for axis, d in preview.items()} if preview is not None else None
+    dec = decode_camera(region, patterns, projector.size, options, projector.gamma, fitted)
     valid = _valid_of(dec)
     decode_ms = (time.perf_counter() - start) * 1000.0
     normalised = normalised_map(camera, 8, (x0, y0, x1, y1))
