@@ -105,10 +105,14 @@ def gray_decode(bits: np.ndarray) -> np.ndarray:
     ``bits``: bool/int array (n_bits, ...) with bit 0 the most significant.
     Returns int32 (...) — the binary value, by the running XOR of the bits.
     """
-    bits = np.asarray(bits).astype(np.uint8) & 1
-    binary = np.bitwise_xor.accumulate(bits, axis=0)
-    weights = (1 << np.arange(bits.shape[0] - 1, -1, -1)).astype(np.int32)
-    return np.tensordot(weights, binary.astype(np.int32), axes=(0, 0)).astype(np.int32)
+    bits = np.asarray(bits)
+    binary = np.zeros(bits.shape[1:], dtype=np.int32)  # the running XOR: this bit's binary digit
+    stripe = np.zeros(bits.shape[1:], dtype=np.int32)
+    for plane in bits:  # a few planes: two whole-array operations each
+        np.bitwise_xor(binary, np.bitwise_and(plane, 1, dtype=np.int32), out=binary)
+        np.left_shift(stripe, 1, out=stripe)
+        stripe |= binary
+    return stripe
 
 
 # ----------------------------------------------------------------- inverse: wrapped phase

@@ -21,6 +21,7 @@ from ..errors import PackscanError
 from .options import MeasureOptions
 from .response import (
     MAX_FIT_SAMPLES,
+    MAX_REFINE_SAMPLES,
     TABLE_SIZE,
     PhaseCorrection,
     ResponseEstimate,
@@ -193,23 +194,25 @@ def decode_axis(images: np.ndarray, plan: AxisPlan, flats: dict[str, int],
     used_gamma = response.gamma if response is not None and response.used else gamma
     # the phases as a linear projector would have shown them
     corrections = {p.period: phase_correction(used_gamma, p.steps) for p in plan.phase_sets}
-    phases = _corrected_phases(decoded, corrections)
-    coords, ordered = _coordinates(plan, phases, decoded, images, flats, extent, options)
+    stripes = None
+    if plan.scheme == "gray":  # the Gray stripe's centre, which no correction changes
+        stripes = _gray_coarse(images, plan.gray_set, flats, decoded[plan.phase_sets[0].period][2])
     refinement_px = 0.0
     pair = _refinable_pair(plan)
-    if pair is not None:  # what the power law left: the phase error's harmonics
+    if pair is not None:  # what the power law left: the phase error's harmonics, on a sub-grid
         coarse, fine = pair
-        sample = valid & ordered
-        refined = refine_by_harmonics(
-            {q.period: (decoded[q.period][0], coords[q.period], q.steps, corrections[q.period])
-             for q in (coarse, fine)}, sample)
+        step = max(1, int(np.sqrt(valid.size / (4.0 * MAX_REFINE_SAMPLES))))
+        grid = (slice(None, None, step), slice(None, None, step))
+        sub = {period: (psi[grid], mod[grid], offset[grid]) for period, (psi, mod, offset) in decoded.items()}
+        coords, ordered = _coordinates(plan, _corrected_phases(sub, corrections),
+                                       None if stripes is None else stripes[grid], extent, options)
+        refined = refine_by_harmonics({q.period: (coords[q.period], q.steps, corrections[q.period])
+                                       for q in (coarse, fine)}, valid[grid] & ordered)
         if refined is not None:
+            before = _table_of(corrections[fine.period])
             corrections.update(refined)
-            refinement_px = float(np.abs(refined[fine.period].table
-                                         - _table_of(phase_correction(used_gamma, fine.steps))).max()
-                                  * fine.period / (2.0 * np.pi))
-            phases = _corrected_phases(decoded, corrections)
-            coords, ordered = _coordinates(plan, phases, decoded, images, flats, extent, options)
+            refinement_px = float(np.abs(refined[fine.period].table - before).max() * fine.period / (2 * np.pi))
+    coords, ordered = _coordinates(plan, _corrected_phases(decoded, corrections), stripes, extent, options)
     valid &= ordered
     s = coords[finest]
     mod_f, offset_f = decoded[finest][1], decoded[finest][2]
@@ -248,13 +251,15 @@ def _refinable_pair(plan: AxisPlan) -> tuple[PhaseSet, PhaseSet] | None:
     return coarse, fine
 
 
-def _coordinates(plan: AxisPlan, phases: dict, decoded: dict, images: np.ndarray,
-                 flats: dict[str, int], extent: int, options: MeasureOptions
-                 ) -> tuple[dict, np.ndarray]:
+def _coordinates(plan: AxisPlan, phases: dict, stripes: np.ndarray | None, extent: int,
+                 options: MeasureOptions) -> tuple[dict, np.ndarray]:
     """The absolute coordinate (projector px, float32 (H, W)) each set of the chain
-    gives, by period, and where every unwrapping step agreed (bool (H, W))."""
+    gives, by period, and where every unwrapping step agreed (bool (H, W)).
+
+    ``phases``: corrected wrapped phase by period; ``stripes``: the Gray stripe centres
+    (projector px) of a "gray" plan."""
     max_res = np.float32(options.max_unwrap_residual)
-    agreed = np.ones(images.shape[1:], dtype=bool)
+    agreed = np.ones(next(iter(phases.values())).shape, dtype=bool)
     coords = {}
     if plan.scheme in ("single", "hierarchical"):
         periods = sorted(phases, reverse=True)
@@ -263,11 +268,10 @@ def _coordinates(plan: AxisPlan, phases: dict, decoded: dict, images: np.ndarray
     elif plan.scheme == "gray":
         periods = sorted(phases, reverse=True)  # the one the stripes order, then finer
         ordered = periods[0]
-        s = _gray_coarse(images, plan.gray_set, flats, decoded[ordered][2])
         if np.isclose(plan.gray_set.width, ordered):  # stripe = fringe: order directly
-            s = _gray_fringe_order(s, phases[ordered], ordered, [(p, phases[p]) for p in periods[1:]])
+            s = _gray_fringe_order(stripes, phases[ordered], ordered, [(p, phases[p]) for p in periods[1:]])
         else:  # complementary: the half-period code corrects stripe-edge errors
-            s, _ = _unwrap(s, phases[ordered], ordered)
+            s, _ = _unwrap(stripes, phases[ordered], ordered)
         coords[ordered] = s
     else:  # heterodyne: through the beat periods down to the finest real set
         periods = sorted(phases)

@@ -88,10 +88,11 @@ def _lookup(psi: np.ndarray, table: np.ndarray) -> np.ndarray:
 
 def _corrected(psi: np.ndarray, table: np.ndarray) -> np.ndarray:
     """``psi + table(psi)`` wrapped to [0, 2π)."""
+    two_pi = np.float32(2.0 * np.pi)
     out = _lookup(psi, table)
     out += psi
-    out[out < 0] += np.float32(2.0 * np.pi)
-    out[out >= np.float32(2.0 * np.pi)] -= np.float32(2.0 * np.pi)
+    np.add(out, two_pi, out=out, where=out < 0)
+    np.subtract(out, two_pi, out=out, where=out >= two_pi)
     return out
 
 
@@ -256,7 +257,7 @@ def _harmonics(phase: np.ndarray, steps: int) -> list[np.ndarray]:
     return out
 
 
-def refine_by_harmonics(sets: dict[float, tuple[np.ndarray, np.ndarray, int, PhaseCorrection | None]],
+def refine_by_harmonics(sets: dict[float, tuple[np.ndarray, int, PhaseCorrection | None]],
                         sample: np.ndarray) -> dict[float, PhaseCorrection] | None:
     """Correct two phase sets of one axis for what their response correction left.
 
@@ -266,13 +267,13 @@ def refine_by_harmonics(sets: dict[float, tuple[np.ndarray, np.ndarray, int, Pha
     projector px) are distinct, so a linear fit of that difference to them recovers
     both ``e`` at once, free of albedo, ambient light and of any assumed response law.
 
-    ``sets``: period → (measured wrapped phase, coordinate it gave after unwrapping
-    (projector px), steps, the correction it was given), for exactly two periods, all
-    arrays (H, W); ``sample``: bool (H, W) pixels where both are valid.
+    ``sets``: period → (the coordinate the set gave after its correction and
+    unwrapping, float32 (H, W) projector px; its steps; that correction), for exactly
+    two periods; ``sample``: bool (H, W) pixels where both are valid.
     Returns the two refined corrections by period, or None where the fit does not help
     (:data:`MIN_REFINE_GAIN`, :data:`MIN_REFINE_PX`) or has too few pixels.
     """
-    (coarse, (_, s_c, n_c, corr_c)), (fine, (_, s_f, n_f, corr_f)) = sorted(sets.items(), reverse=True)
+    (coarse, (s_c, n_c, corr_c)), (fine, (s_f, n_f, corr_f)) = sorted(sets.items(), reverse=True)
     count = int(np.count_nonzero(sample))
     if count < MIN_FIT_SAMPLES:
         return None

@@ -66,6 +66,16 @@ def test_sequences_and_grouping():
     assert beat_period(20, 21) == pytest.approx(420)
 
 
+def test_gray_sequence_with_finer_sets_as_opencv_style_captures_have():
+    seq = gray_phase_sequence("u", 1920, 100, steps=3, complementary=False, inverted_too=True,
+                              finer=[200 / 3])
+    phase_sets, gray_sets, _ = group_patterns(seq)
+    assert [p.period for p in phase_sets] == [100, pytest.approx(66.667, abs=1e-3)]
+    assert gray_sets[0].width == 100 and gray_sets[0].bits == 5 and gray_sets[0].inverted_indices
+    with pytest.raises(PackscanError, match="finer periods"):
+        gray_phase_sequence("u", 1920, 100, finer=[150])
+
+
 def test_pattern_image_shape_and_gamma():
     img = pattern_image(PhasePattern("v", 16, 4, 1), (64, 32), gamma=2.2)
     assert img.shape == (32, 64) and img.dtype == np.float32

@@ -255,3 +255,21 @@ def test_real_gray_two_period_capture_decodes_at_its_finest_set():
     assert np.mean(np.abs(ours - reference.s)[both] < 0.5) >= 0.98
     common = np.where(both, ours, np.nan)
     assert tile_roughness(common) < min(0.35, tile_roughness(np.where(both, reference.s, np.nan)) + 0.05)
+
+
+@needs_real
+def test_real_gray_two_period_decode_output_follows_the_contract():
+    from packscan.capture import read_capture
+    from packscan.measure import decode_capture
+
+    capture = read_capture(SHARED / "kamino_object2")
+    arrays = decode_capture(capture)
+    assert set(arrays) == {"cam0_u", "cam0_v", "cam0_modulation"}
+    images = capture.images["cam0"]
+    fine = min(group_patterns(capture.patterns)[0], key=lambda p: p.period)  # 66.7 px
+    expected = wrapped_phase(images[list(fine.indices)], fine.shifts, fine.steps)[1]
+    np.testing.assert_allclose(arrays["cam0_modulation"], expected, rtol=1e-6)
+    for axis, extent in (("u", 1920), ("v", 1080)):
+        s = arrays[f"cam0_{axis}"]
+        assert s.dtype == np.float32 and s.shape == images.shape[1:]
+        assert 0.5 < np.isfinite(s).mean() and np.nanmin(s) >= -0.5 and np.nanmax(s) < extent
