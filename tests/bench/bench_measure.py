@@ -228,6 +228,42 @@ def bench_gray_response() -> None:
                   f"{100 * order.mean():.3f} % ({100 * order[edges].mean():.2f} % of edge pixels){extra}")
 
 
+def bench_gray_sim() -> None:
+    """The same sequence through the simulator's renderer (blur, defocus, shot noise)
+    and the whole measurement: box sides, ours and the base's decode."""
+    from dataclasses import replace
+
+    from packscan.capture.patterns import gray_phase_sequence, with_flats
+    from packscan.measure import measure_capture
+    from packscan.measure import points as points_module
+    from packscan.sim import default_rig, render_capture, scene_by_name
+
+    rig = default_rig()
+    patterns = with_flats(gray_phase_sequence("u", rig.projector.size[0], 100, 3, complementary=False,
+                                              inverted_too=True, finer=[200 / 3]))
+    ours, base = points_module.decode_camera, base_decode_camera()
+    print("the simulator's renderer, Gray + 3-step 100 / 66.7 px, one camera: box side errors (mm)")
+    for scene in ("box", "box_flat"):
+        for true, declared in ((1.0, 1.0), (2.2, 2.2), (2.2, 1.0)):
+            optics = replace(rig.optics, projector_gamma=true)
+            capture = render_capture(scene_by_name(scene), replace(rig, optics=optics), patterns, seed=0)
+            capture = replace(capture, projector=replace(capture.projector, gamma=declared))
+            truth = capture.truth["objects"][0]["box"]
+            row = []
+            for name, fn in (("ours", ours), (BASE_REVISION, base)):
+                if fn is None:
+                    continue
+                points_module.decode_camera = fn
+                try:
+                    box = measure_capture(capture).to_json()["box"]
+                    row.append(f"{name} L {box['length'] - truth['length']:+.2f} W {box['width'] - truth['width']:+.2f}")
+                except Exception as err:  # noqa: BLE001 - a benchmark reports, it does not fail
+                    row.append(f"{name} not measured ({str(err)[:60]})")
+                finally:
+                    points_module.decode_camera = ours
+            print(f"  {scene:9s} gamma {true} declared {declared}: " + "; ".join(row))
+
+
 def bench_real_decode() -> None:
     if not KAMINO.is_dir():
         print(f"real set kamino_object2 absent ({KAMINO.name}): skipped")
@@ -384,6 +420,7 @@ def main() -> None:
     bench_decode(capture)
     bench_pipeline(capture)
     bench_gray_response()
+    bench_gray_sim()
     bench_real_decode()
     bench_volume()
     bench_accuracy()
