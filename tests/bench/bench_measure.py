@@ -90,6 +90,7 @@ def bench_decode(capture) -> None:
 
 
 BASE_REVISION = os.environ.get("PACKSCAN_BENCH_BASE", "main")
+RUNS = 21  # of the side-by-side pipeline timing
 REPO = Path(__file__).resolve().parents[2]
 KAMINO = REPO.parent / "shared" / "data" / "real" / "kamino_object2"
 
@@ -140,7 +141,7 @@ def bench_pipeline(capture) -> None:
         runs: dict[str, list] = {"ours": [], "base": []}
         cpu: dict[str, list] = {"ours": [], "base": []}
         try:
-            for _ in range(15):  # interleaved, so that the machine's load hits both alike
+            for _ in range(RUNS):  # interleaved, so that the machine's load hits both alike
                 for name, fn in (("ours", ours), ("base", base)):
                     points_module.decode_camera = fn
                     start = time.process_time()
@@ -148,13 +149,19 @@ def bench_pipeline(capture) -> None:
                     cpu[name].append((time.process_time() - start) * 1000.0)
         finally:
             points_module.decode_camera = ours
-        med = {n: {k: statistics.median(r[k] for r in rs) for k in ("decode", "total")} for n, rs in runs.items()}
-        cpu_med = {n: statistics.median(c) for n, c in cpu.items()}
-        print(f"measure_capture, ours against {BASE_REVISION}'s decode, 15 interleaved runs each: "
-              f"total {med['ours']['total']:.1f} ms vs {med['base']['total']:.1f} ms "
-              f"({100 * (med['ours']['total'] / med['base']['total'] - 1):+.1f} %), decode "
-              f"{med['ours']['decode']:.1f} vs {med['base']['decode']:.1f} ms, CPU time {cpu_med['ours']:.1f} vs "
-              f"{cpu_med['base']:.1f} ms ({100 * (cpu_med['ours'] / cpu_med['base'] - 1):+.1f} %); target within 10 %")
+        def line(stat, what: str) -> str:
+            total = {n: stat([r["total"] for r in rs]) for n, rs in runs.items()}
+            decode = {n: stat([r["decode"] for r in rs]) for n, rs in runs.items()}
+            cpu_time = {n: stat(c) for n, c in cpu.items()}
+            return (f"{what}: total {total['ours']:.1f} vs {total['base']:.1f} ms "
+                    f"({100 * (total['ours'] / total['base'] - 1):+.1f} %), decode {decode['ours']:.1f} vs "
+                    f"{decode['base']:.1f} ms, CPU time {cpu_time['ours']:.1f} vs {cpu_time['base']:.1f} ms "
+                    f"({100 * (cpu_time['ours'] / cpu_time['base'] - 1):+.1f} %)")
+
+        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+        print(f"measure_capture, ours against {BASE_REVISION}'s decode, {RUNS} interleaved runs each, machine "
+              f"load {load:.1f}; " + line(statistics.median, "median") + "; " + line(min, "best")
+              + "; target within 10 %")
 
     runs, cpu = [], []
     for _ in range(9):

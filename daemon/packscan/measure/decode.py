@@ -169,7 +169,9 @@ def decode_axis(images: np.ndarray, plan: AxisPlan, flats: dict[str, int],
     ``gamma``: the projector's declared response (projected = value ** gamma);
     ``response``: a response already fitted to these images (e.g. by a preview decode
     of the whole frame), else one is fitted here.
-    Validity: B ≥ ``min_modulation`` in every set used, no saturated phase image,
+    Validity: B ≥ ``min_modulation`` in every set used (times the noise gain of the
+    set's response correction at the pixel's phase: a corrected phase is noisier where
+    the response is flat), no saturated phase image,
     white − black ≥ ``min_contrast`` where both flats exist, an unwrapping residual
     ≤ ``max_unwrap_residual`` fringes, and 0 ≤ s < extent.
     """
@@ -194,6 +196,10 @@ def decode_axis(images: np.ndarray, plan: AxisPlan, flats: dict[str, int],
     used_gamma = response.gamma if response is not None and response.used else gamma
     # the phases as a linear projector would have shown them
     corrections = {p.period: phase_correction(used_gamma, p.steps) for p in plan.phase_sets}
+    for pset in plan.phase_sets:  # where a correction amplifies noise, B must be larger
+        if corrections[pset.period] is not None:
+            psi, mod, _ = decoded[pset.period]
+            valid &= mod >= min_mod * corrections[pset.period].noise_gain(psi)
     stripes = None
     if plan.scheme == "gray":  # the Gray stripe's centre, which no correction changes
         stripes = _gray_coarse(images, plan.gray_set, flats, decoded[plan.phase_sets[0].period][2])

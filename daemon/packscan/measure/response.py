@@ -69,6 +69,15 @@ class PhaseCorrection:
         table = _modulation_table(round(self.gamma, 4), self.steps, TABLE_SIZE)
         return _lookup(psi, table)
 
+    def noise_gain(self, psi: np.ndarray) -> np.ndarray:
+        """float32 (H, W): how much the correction amplifies phase noise at measured
+        phase ``psi`` (its slope, 1 + d table / dψ: up to about 3 for 3 steps at gamma
+        2.2, where the response is flat near black)."""
+        n = self.table.size - 1
+        slope = 1.0 + np.gradient(np.concatenate([self.table[-2:-1], self.table, self.table[1:2]]),
+                                  2.0 * np.pi / n)[1:-1]
+        return _lookup(psi, np.maximum(slope, 1e-3).astype(np.float32))
+
     def ripple_px(self, period: float) -> float:
         """Largest phase error this response causes in a linear decode, projector px."""
         return float(np.abs(self.table).max()) * period / (2.0 * np.pi)
