@@ -78,10 +78,6 @@ class PhaseCorrection:
                                   2.0 * np.pi / n)[1:-1]
         return _lookup(psi, np.maximum(slope, 1e-3).astype(np.float32))
 
-    def ripple_px(self, period: float) -> float:
-        """Largest phase error this response causes in a linear decode, projector px."""
-        return float(np.abs(self.table).max()) * period / (2.0 * np.pi)
-
 
 def _lookup(psi: np.ndarray, table: np.ndarray) -> np.ndarray:
     """float32 of ``psi``'s shape: the periodic ``table`` (sampled at 2π·i/(size − 1))
@@ -220,9 +216,10 @@ def estimate_response(stack: np.ndarray, shifts: tuple[int, ...], steps: int, ps
 
     # the declared gamma is usually right: where it is the best of it and its two
     # neighbours, the minimum is the parabola's through the three (no search)
-    low, high = max(GAMMA_RANGE[0], declared - PROBE), min(GAMMA_RANGE[1], declared + PROBE)
-    r_low, rms_declared, r_high = residual(low), residual(declared), residual(high)
-    if rms_declared <= min(r_low, r_high) and low < declared < high:
+    rms_declared = residual(declared)
+    inside = GAMMA_RANGE[0] <= declared - PROBE and declared + PROBE <= GAMMA_RANGE[1]
+    r_low, r_high = (residual(declared - PROBE), residual(declared + PROBE)) if inside else (0.0, 0.0)
+    if inside and rms_declared <= min(r_low, r_high):
         curvature = r_low - 2.0 * rms_declared + r_high
         gamma = declared + (PROBE * 0.5 * (r_low - r_high) / curvature if curvature > 0 else 0.0)
     else:
