@@ -105,10 +105,14 @@ def gray_decode(bits: np.ndarray) -> np.ndarray:
     ``bits``: bool/int array (n_bits, ...) with bit 0 the most significant.
     Returns int32 (...) — the binary value, by the running XOR of the bits.
     """
-    bits = np.asarray(bits).astype(np.uint8) & 1
-    binary = np.bitwise_xor.accumulate(bits, axis=0)
-    weights = (1 << np.arange(bits.shape[0] - 1, -1, -1)).astype(np.int32)
-    return np.tensordot(weights, binary.astype(np.int32), axes=(0, 0)).astype(np.int32)
+    bits = np.asarray(bits)
+    binary = np.zeros(bits.shape[1:], dtype=np.int32)  # the running XOR: this bit's binary digit
+    stripe = np.zeros(bits.shape[1:], dtype=np.int32)
+    for plane in bits:  # a few planes: two whole-array operations each
+        np.bitwise_xor(binary, np.bitwise_and(plane, 1, dtype=np.int32), out=binary)
+        np.left_shift(stripe, 1, out=stripe)
+        stripe |= binary
+    return stripe
 
 
 # ----------------------------------------------------------------- inverse: wrapped phase
@@ -239,17 +243,24 @@ def hierarchical_sequence(axis: str, extent: int, periods: Sequence[float], step
 
 
 def gray_phase_sequence(axis: str, extent: int, period: float, steps: int = 4,
-                        complementary: bool = True, inverted_too: bool = False
-                        ) -> list[Pattern]:
+                        complementary: bool = True, inverted_too: bool = False,
+                        finer: Sequence[float] = ()) -> list[Pattern]:
     """A phase set plus a Gray code of its fringe order.
 
     ``complementary``: the Gray stripe is half the period (one extra bit) — the
     complementary scheme that resolves stripe-edge errors. ``inverted_too`` adds each
-    Gray image's inverse (per-pixel thresholds instead of the phase mean).
+    Gray image's inverse (per-pixel thresholds instead of the phase mean). ``finer``:
+    further phase sets (periods below ``period``), each unwrapped with the one before
+    it — e.g. 100 and 66.7 px under a Gray code of 100 px cells, as OpenCV-style
+    captures are.
     """
+    if any(not 0 < p < period for p in finer):
+        raise PackscanError(f"gray sequence: finer periods {list(finer)} must lie in (0, {period:g}) px")
     width = period / 2.0 if complementary else float(period)
     bits = max(1, math.ceil(math.log2(extent / width)))
     seq: list[Pattern] = list(phase_set(axis, period, steps))
+    for fine in sorted(finer, reverse=True):
+        seq.extend(phase_set(axis, fine, steps))
     for b in range(bits):
         seq.append(GrayPattern(axis, bits, b, width, False))
         if inverted_too:
