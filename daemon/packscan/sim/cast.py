@@ -44,7 +44,8 @@ class PixelGeometry:
     ``ray_t`` the distance along the pixel's unit ray to the surface (mm, NaN: none);
     ``gain``/``offset`` DN; ``level_u``/``level_v`` fractional blur level;
     ``map_u``/``map_v`` the matching column of the profile tables. ``points`` and
-    ``u``/``v`` are derived on demand (kept lean: the daemon holds several poses)."""
+    ``u``/``v`` are derived on demand (kept lean: the daemon holds several poses).
+    ``base`` and ``facing`` (inter-reflection needs them) only when asked for."""
 
     hit: np.ndarray
     lit: np.ndarray
@@ -58,6 +59,8 @@ class PixelGeometry:
     map_v: np.ndarray
     origin: np.ndarray      # (3,) camera centre, world mm
     directions: np.ndarray  # (H*W, 3) unit rays (shared with the rig's cache)
+    base: np.ndarray | None = None    # DN per unit irradiance (exposure x albedo x vignetting x PRNU)
+    facing: np.ndarray | None = None  # int8 dominant normal axis: 0..5 = +x -x +y -y +z -z
 
     @property
     def points(self) -> np.ndarray:
@@ -104,6 +107,7 @@ class _Surface:
     lit: np.ndarray        # in the projector frame and facing it (before shadows)
     gain: np.ndarray       # DN per unit projected value, unshadowed
     offset: np.ndarray     # DN of the ambient light
+    base: np.ndarray       # DN per unit irradiance relative to full white at the belt centre
     sigma2: np.ndarray     # projector defocus variance, px²
     to_proj: np.ndarray    # (m, 3) float32 point -> projector centre, mm
 
@@ -133,7 +137,7 @@ def _surface(rig: Rig, ci: int, dirs: np.ndarray, points: np.ndarray, normals: n
     sigma2 = np.float32(optics.projector_defocus_px ** 2) + defocus * defocus
     return _Surface(uv[:, 0].astype(np.float32), uv[:, 1].astype(np.float32), lit,
                     gain.astype(np.float32), (base * np.float32(optics.ambient)).astype(np.float32),
-                    sigma2.astype(np.float32), to_proj)
+                    base.astype(np.float32), sigma2.astype(np.float32), to_proj)
 
 
 @dataclass
@@ -171,6 +175,7 @@ def _belt_base(rig: Rig, ci: int, belt: BeltTexture) -> _Base:
     surface.lit &= hit
     surface.gain[~hit] = 0.0
     surface.offset[~hit] = 0.0
+    surface.base[~hit] = 0.0
     sigma2 = surface.sigma2.reshape(height, width)
     levels = [blur_level(sigma2 + footprint_variance(getattr(surface, a).reshape(height, width))).ravel()
               for a in ("u", "v")]
@@ -220,8 +225,59 @@ def _roi_mask(rig: Rig, ci: int, boxes) -> np.ndarray | None:
     return mask
 
 
-def cast_pose(rig: Rig, ci: int, scene: Scene, raycaster, parts, boxes) -> PixelGeometry:
-    """The :class:`PixelGeometry` of camera ``ci`` for ``scene`` (see the module doc)."""
+@dataclass
+class SurfaceHits:
+    """What m rays hit: ``ok`` (m,) bool; for the k hits (k = ok.sum()): ``t`` (k,)
+    ray distance mm, ``points`` (k, 3) float64, ``normals`` (k, 3) float32 facing the
+    ray's origin, ``object_index`` (k,) int16 (as :class:`PixelGeometry`) and their
+    optics ``surface`` (before shadows)."""
+
+    ok: np.ndarray
+    t: np.ndarray
+    points: np.ndarray
+    normals: np.ndarray
+    object_index: np.ndarray
+    surface: _Surface
+
+
+def hit_surfaces(rig: Rig, ci: int, scene: Scene, raycaster, parts, origin: np.ndarray,
+                 dirs: np.ndarray) -> SurfaceHits:
+    """Cast rays ``origin`` (3,) + t · ``dirs`` (m, 3) of camera ``ci`` at the scene
+    and light what they hit (:class:`SurfaceHits`)."""
+    rays = np.empty((len(dirs), 6), dtype=np.float32)
+    rays[:, :3] = origin
+    rays[:, 3:] = dirs
+    ans = raycaster.cast_rays(o3d.core.Tensor(rays))
+    t_hit = ans["t_hit"].numpy()
+    ok = np.isfinite(t_hit)
+    d_ok = dirs[ok]
+    pts = origin + d_ok * t_hit[ok, None].astype(np.float64)
+    nrm = ans["primitive_normals"].numpy()[ok]
+    albedo, obj_hit = _materials(scene, parts, pts, nrm, ans["geometry_ids"].numpy()[ok],
+                                 ans["primitive_ids"].numpy()[ok], ans["primitive_uvs"].numpy()[ok])
+    nrm[np.einsum("ij,ij->i", nrm, d_ok.astype(np.float32)) > 0] *= -1  # face the camera
+    return SurfaceHits(ok, t_hit[ok], pts, nrm, obj_hit, _surface(rig, ci, d_ok, pts, nrm, albedo))
+
+
+def shadowed(raycaster, points: np.ndarray, normals: np.ndarray, to_proj: np.ndarray) -> np.ndarray:
+    """(m,) bool: an object lies between each surface point and the projector."""
+    shadow = np.empty((len(points), 6), dtype=np.float32)
+    shadow[:, :3] = points + np.float32(0.02) * normals
+    shadow[:, 3:] = to_proj
+    return raycaster.test_occlusions(o3d.core.Tensor(shadow), tnear=0.0, tfar=1.0).numpy().astype(bool)
+
+
+def facing_axis(normals: np.ndarray) -> np.ndarray:
+    """(m,) int8 dominant axis of unit ``normals`` (m, 3): 0..5 = +x -x +y -y +z -z."""
+    axis = np.argmax(np.abs(normals), axis=1)
+    negative = normals[np.arange(len(normals)), axis] < 0
+    return (2 * axis + negative).astype(np.int8)
+
+
+def cast_pose(rig: Rig, ci: int, scene: Scene, raycaster, parts, boxes,
+              surface_maps: bool = False) -> PixelGeometry:
+    """The :class:`PixelGeometry` of camera ``ci`` for ``scene`` (see the module doc);
+    ``surface_maps`` also keeps ``base`` and ``facing``."""
     width, height = rig.cameras[ci].size
     base = _belt_base(rig, ci, scene.belt)
     bs = base.surface
@@ -229,6 +285,7 @@ def cast_pose(rig: Rig, ci: int, scene: Scene, raycaster, parts, boxes) -> Pixel
     ray_t = base.ray_t.copy()
     object_index = np.where(hit, -1, -2).astype(np.int16)
     u, v, lit, gain, offset = bs.u.copy(), bs.v.copy(), bs.lit.copy(), bs.gain.copy(), bs.offset.copy()
+    albedo_gain = bs.base.copy()
     to_proj = bs.to_proj.copy()
     level_u, level_v = base.level_u.copy(), base.level_v.copy()
     roi = _roi_mask(rig, ci, boxes) if boxes else np.zeros(len(hit), bool)
@@ -237,28 +294,15 @@ def cast_pose(rig: Rig, ci: int, scene: Scene, raycaster, parts, boxes) -> Pixel
     pix = np.flatnonzero(roi)
     if len(pix):
         origin, dirs, _ = camera_rays(rig, ci)
-        d = dirs[pix]
-        rays = np.empty((len(pix), 6), dtype=np.float32)
-        rays[:, :3] = origin
-        rays[:, 3:] = d
-        ans = raycaster.cast_rays(o3d.core.Tensor(rays))
-        t_hit = ans["t_hit"].numpy()
-        ok = np.isfinite(t_hit)
-        p_ok, d_ok = pix[ok], d[ok]
-        pts = origin + d_ok * t_hit[ok, None].astype(np.float64)
-        nrm = ans["primitive_normals"].numpy()[ok]
-        albedo, obj_hit = _materials(scene, parts, pts, nrm, ans["geometry_ids"].numpy()[ok],
-                                     ans["primitive_ids"].numpy()[ok],
-                                     ans["primitive_uvs"].numpy()[ok])
-        nrm[np.einsum("ij,ij->i", nrm, d_ok.astype(np.float32)) > 0] *= -1  # face the camera
-        surf = _surface(rig, ci, d_ok, pts, nrm, albedo)
-        missed = pix[~ok]
+        hits = hit_surfaces(rig, ci, scene, raycaster, parts, origin, dirs[pix])
+        surf, p_ok, missed = hits.surface, pix[hits.ok], pix[~hits.ok]
         hit[missed], object_index[missed], lit[missed], ray_t[missed] = False, -2, False, np.nan
         u[missed] = v[missed] = np.nan
-        gain[missed] = offset[missed] = 0.0
-        hit[p_ok], object_index[p_ok], points[p_ok], normals[p_ok] = True, obj_hit, pts, nrm
-        ray_t[p_ok] = t_hit[ok]
+        gain[missed] = offset[missed] = albedo_gain[missed] = 0.0
+        hit[p_ok], object_index[p_ok], points[p_ok], normals[p_ok] = True, hits.object_index, hits.points, hits.normals
+        ray_t[p_ok] = hits.t
         u[p_ok], v[p_ok], lit[p_ok], gain[p_ok], offset[p_ok] = surf.u, surf.v, surf.lit, surf.gain, surf.offset
+        albedo_gain[p_ok] = surf.base
         to_proj[p_ok] = surf.to_proj
         sigma2 = bs.sigma2.copy()
         sigma2[p_ok] = surf.sigma2
@@ -277,30 +321,30 @@ def cast_pose(rig: Rig, ci: int, scene: Scene, raycaster, parts, boxes) -> Pixel
             level.reshape(height, width)[inner] = fresh[iy0:iy1, ix0:ix1]
     if boxes:  # shadows: only objects cast them
         cand = np.flatnonzero(lit)
-        shadow = np.empty((len(cand), 6), dtype=np.float32)
-        shadow[:, :3] = points[cand] + np.float32(0.02) * normals[cand]
-        shadow[:, 3:] = to_proj[cand]
-        occluded = cand[raycaster.test_occlusions(o3d.core.Tensor(shadow), tnear=0.0,
-                                                  tfar=1.0).numpy().astype(bool)]
+        occluded = cand[shadowed(raycaster, points[cand], normals[cand], to_proj[cand])]
         lit[occluded] = False
         gain[occluded] = 0.0
 
     if rig.optics.prnu > 0:  # the sensor's fixed per-pixel gain
-        response = _pixel_response(rig, ci)
+        response = pixel_response(rig, ci)
         gain *= response
         offset *= response
+        albedo_gain *= response
 
     def img(a):
         return a.reshape(height, width)
 
     origin, dirs, _ = camera_rays(rig, ci)
+    extra = {}
+    if surface_maps:
+        extra = {"base": img(albedo_gain), "facing": img(np.where(hit, facing_axis(normals), -1).astype(np.int8))}
     return PixelGeometry(hit=img(hit), lit=img(lit), object_index=img(object_index),
                          ray_t=img(ray_t), gain=img(gain), offset=img(offset),
                          level_u=img(level_u), level_v=img(level_v), map_u=profile_map(img(u)),
-                         map_v=profile_map(img(v)), origin=origin, directions=dirs)
+                         map_v=profile_map(img(v)), origin=origin, directions=dirs, **extra)
 
 
-def _pixel_response(rig: Rig, ci: int) -> np.ndarray:
+def pixel_response(rig: Rig, ci: int) -> np.ndarray:
     """Fixed per-pixel relative gain (n,) of camera ``ci`` (PRNU), cached on the rig;
     the same for every capture of that camera."""
     cam = rig.cameras[ci]

@@ -75,10 +75,17 @@ def pixel_rays(size: tuple[int, int], K, dist, R, t) -> tuple[np.ndarray, np.nda
     Returns ``(origin (3,), directions (H*W, 3))`` in world coordinates, directions
     unit length, row-major pixel order (index = row * width + column)."""
     width, height = size
-    K = np.asarray(K, float)
     cols, rows = np.meshgrid(np.arange(width, dtype=np.float64), np.arange(height, dtype=np.float64))
-    y = (rows.ravel() - K[1, 2]) / K[1, 1]
-    x = (cols.ravel() - K[0, 2] - K[0, 1] * y) / K[0, 0]
+    return rays_at(np.column_stack([cols.ravel(), rows.ravel()]), K, dist, R, t)
+
+
+def rays_at(pixels: np.ndarray, K, dist, R, t) -> tuple[np.ndarray, np.ndarray]:
+    """Rays through image points ``pixels`` (N, 2) (x, y) px, any sub-pixel position:
+    ``(origin (3,), unit directions (N, 3))`` in world coordinates."""
+    K = np.asarray(K, float)
+    pixels = np.asarray(pixels, np.float64)
+    y = (pixels[:, 1] - K[1, 2]) / K[1, 1]
+    x = (pixels[:, 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
     xy = undistort_normalised(np.stack([x, y], axis=1), dist)
     dirs_dev = np.column_stack([xy, np.ones(len(xy))])
     dirs_dev /= np.linalg.norm(dirs_dev, axis=1, keepdims=True)

@@ -11,6 +11,13 @@ then a cheap lookup:
 
 followed by the camera PSF, shot + read noise, saturation and quantisation.
 
+An :class:`~packscan.sim.imaging.ImagingModel` (default: the rig's optics alone, as
+above) varies that: pixels across an edge of the geometry integrate k x k rays over
+their area (:mod:`packscan.sim.supersample`), one diffuse bounce between belt and
+objects adds its light (:mod:`packscan.sim.interreflect`), the projector's blur may
+be a pillbox, its true gamma may differ from the one the capture declares, and the
+camera PSF may carry a scatter halo.
+
 The projector is honest about what a DMD shows: the pattern value is held constant
 over each projector pixel (pixel centres at integer s), raised to the gamma, then
 blurred by a Gaussian whose sigma combines the lens defocus at the point's distance
@@ -19,12 +26,13 @@ pixel's footprint on the projector (the box integral of the pixel, as its varian
 """
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, replace
 from functools import lru_cache
 
 import cv2
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
+from scipy.ndimage import convolve1d, gaussian_filter1d
 
 from ..capture import Capture
 from ..capture.patterns import FlatPattern, Pattern, default_sequence, pattern_values
@@ -40,10 +48,13 @@ from .cast import (
     cast_pose,
     profile_map,
 )
+from .imaging import ImagingModel
+from .interreflect import OneBounce
 from .rig import Rig
 from .scene import Scene
+from .supersample import EdgeSamples, sample_edges
 
-__all__ = ["PixelGeometry", "SceneRenderer", "profile_map", "render_capture", "render_moving_capture"]
+__all__ = ["PixelGeometry", "SceneRenderer", "profile_map", "quantise", "render_capture", "render_moving_capture"]
 
 
 class SceneRenderer:
@@ -52,13 +63,20 @@ class SceneRenderer:
     ``image(camera_index, pattern)`` renders one frame with fresh noise each call
     (frame k of a camera uses the noise stream ``(seed, camera_index, k)``), so a run
     of calls is deterministic for a seed. ``expected(...)`` is the noise-free image.
+    ``imaging`` (default: the rig's optics alone) is the imaging model.
     """
 
-    def __init__(self, scene: Scene, rig: Rig, seed: int = 0):
+    def __init__(self, scene: Scene, rig: Rig, seed: int = 0, imaging: ImagingModel | None = None):
         self.scene = scene
+        self.imaging = imaging or ImagingModel()
+        self.declared_gamma = self.imaging.declared(rig.optics)
+        if not self.imaging.is_default:  # same devices, the model's optics; caches shared
+            rig = Rig(rig.projector, rig.cameras, self.imaging.optics(rig.optics), cache=rig.cache)
         self.rig = rig
         self.seed = int(seed)
         self._geometry: dict[int, PixelGeometry] = {}
+        self._edges: dict[int, EdgeSamples] = {}
+        self._bounce: dict[int, OneBounce] = {}
         self._frames: dict[int, int] = {}
         self._raycaster, self._parts, self._boxes = build_raycaster(scene)
 
@@ -66,8 +84,29 @@ class SceneRenderer:
         """Cast (once) and return the pixel geometry of camera ``camera_index``."""
         if camera_index not in self._geometry:
             self._geometry[camera_index] = cast_pose(self.rig, camera_index, self.scene,
-                                                     self._raycaster, self._parts, self._boxes)
+                                                     self._raycaster, self._parts, self._boxes,
+                                                     surface_maps=self.imaging.interreflection > 0)
         return self._geometry[camera_index]
+
+    def edge_samples(self, camera_index: int) -> EdgeSamples | None:
+        """The area-integrated edge pixels of a camera (None: one ray per pixel)."""
+        if self.imaging.supersample <= 1:
+            return None
+        if camera_index not in self._edges:
+            self._edges[camera_index] = sample_edges(self.rig, camera_index, self.scene, self._raycaster,
+                                                     self._parts, self.geometry(camera_index),
+                                                     int(self.imaging.supersample))
+        return self._edges[camera_index]
+
+    def bounce(self, camera_index: int) -> OneBounce | None:
+        """The one-bounce inter-reflection of a camera's view (None: off)."""
+        if self.imaging.interreflection <= 0:
+            return None
+        if camera_index not in self._bounce:
+            self._bounce[camera_index] = OneBounce(self.rig, camera_index, self.scene, self._raycaster,
+                                                   self._parts, self._boxes, self.geometry(camera_index),
+                                                   self.imaging.interreflection)
+        return self._bounce[camera_index]
 
     # ------------------------------------------------------------------ images
     def expected(self, camera_index: int, pattern: Pattern) -> np.ndarray:
@@ -75,20 +114,27 @@ class SceneRenderer:
         camera PSF and before saturation."""
         geo = self.geometry(camera_index)
         optics = self.rig.optics
+        black = _black_level(optics)
+        table = None
         if isinstance(pattern, FlatPattern):
-            level = 1.0 if pattern.kind == "white" else _black_level(optics)
+            level = 1.0 if pattern.kind == "white" else black
             image = geo.offset + geo.gain * np.float32(level)
         else:
+            level = 0.0
             table = _profile_table(pattern, tuple(self.rig.projector.size),
-                                   float(optics.projector_gamma), _black_level(optics))
-            level = geo.level_u if pattern.axis == "u" else geo.level_v
+                                   float(optics.projector_gamma), black, self.imaging.projector_psf)
+            blur = geo.level_u if pattern.axis == "u" else geo.level_v
             map_x = geo.map_u if pattern.axis == "u" else geo.map_v
-            value = cv2.remap(table, map_x, level, cv2.INTER_LINEAR,
+            value = cv2.remap(table, map_x, blur, cv2.INTER_LINEAR,
                               borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
             image = geo.offset + geo.gain * value
-        if optics.camera_blur_px > 0:
-            image = cv2.GaussianBlur(image, (0, 0), optics.camera_blur_px)
-        return image
+        edges = self.edge_samples(camera_index)
+        if edges is not None and len(edges.pixels):
+            image.ravel()[edges.pixels] = edges.values(getattr(pattern, "axis", None), table, level)
+        bounce = self.bounce(camera_index)
+        if bounce is not None and len(bounce.pixels):
+            image.ravel()[bounce.pixels] += bounce.light(pattern, float(optics.projector_gamma), black)
+        return _camera_psf(image, optics.camera_blur_px, self.imaging.psf_halo, self.imaging.psf_halo_px)
 
     def image(self, camera_index: int, pattern: Pattern, frame: int | None = None) -> np.ndarray:
         """One camera frame (H, W): uint8 for 8-bit optics, else uint16 (values scaled
@@ -97,45 +143,80 @@ class SceneRenderer:
         if frame is None:
             frame = self._frames.get(camera_index, 0)
             self._frames[camera_index] = frame + 1
-        return self._quantise(self.expected(camera_index, pattern), (self.seed, camera_index, frame))
-
-    def _quantise(self, image: np.ndarray, seed: tuple[int, ...]) -> np.ndarray:
-        """Shot noise (Gaussian, variance = signal electrons) + read noise, then
-        saturation and rounding. OpenCV's generator (seeded per frame) is 3-4x faster
-        than numpy's for the million normals a frame needs."""
-        optics = self.rig.optics
-        noise = np.empty(image.shape, np.float32)
-        cv2.setRNGSeed(int(np.random.SeedSequence(seed).generate_state(1)[0] & 0x7FFFFFFF))
-        cv2.randn(noise, 0.0, 1.0)
-        sigma = np.maximum(image, 0)
-        sigma *= np.float32(255.0 / optics.full_well_e)
-        sigma += np.float32(optics.read_noise_dn ** 2)
-        np.sqrt(sigma, out=sigma)
-        noise *= sigma
-        noise += image
-        full_scale = (1 << optics.bit_depth) - 1
-        if optics.bit_depth != 8:
-            noise *= np.float32(full_scale / 255.0)
-        noise += np.float32(0.5)
-        np.clip(noise, 0, full_scale, out=noise)
-        return noise.astype(np.uint8 if optics.bit_depth == 8 else np.uint16)
+        return quantise(self.expected(camera_index, pattern), self.rig.optics, (self.seed, camera_index, frame))
 
     def images(self, camera_index: int, patterns: list[Pattern]) -> np.ndarray:
         """A stack (n, H, W) of frames, one per pattern, in order."""
         return np.stack([self.image(camera_index, p) for p in patterns])
 
 
+def quantise(image: np.ndarray, optics, seed: tuple[int, ...]) -> np.ndarray:
+    """A sensor's frame of a noise-free image (H, W) float32 in DN of the 8-bit scale:
+    shot noise (Gaussian, variance = signal electrons at ``optics.full_well_e`` per
+    255 DN) + read noise, then saturation and rounding to ``optics.bit_depth`` bits
+    (uint8, or uint16 at full scale). OpenCV's generator (seeded by ``seed``) is 3-4x
+    faster than numpy's for the million normals a frame needs."""
+    noise = np.empty(image.shape, np.float32)
+    cv2.setRNGSeed(int(np.random.SeedSequence(seed).generate_state(1)[0] & 0x7FFFFFFF))
+    cv2.randn(noise, 0.0, 1.0)
+    sigma = np.maximum(image, 0)
+    sigma *= np.float32(255.0 / optics.full_well_e)
+    sigma += np.float32(optics.read_noise_dn ** 2)
+    np.sqrt(sigma, out=sigma)
+    noise *= sigma
+    noise += image
+    if optics.bit_depth == 8:
+        noise += np.float32(0.5)
+        np.clip(noise, 0, 255, out=noise)
+        return noise.astype(np.uint8)
+    return _sixteen_bit(noise, optics.bit_depth)
+
+
 def _black_level(optics) -> float:
     return 1.0 / float(optics.projector_contrast)
 
 
+def _sixteen_bit(image: np.ndarray, bits: int) -> np.ndarray:
+    """A ``bits``-deep sensor's values (the 8-bit scale in, float32) as 16-bit PNG
+    samples at full scale: rounded to the sensor's levels, then scaled by
+    65535 / (2^bits - 1) (the PNG specification's sample-depth scaling), so that the
+    sensor's full scale is 65535 as a reader of 16-bit images expects."""
+    full_scale = (1 << bits) - 1
+    levels = np.clip(np.floor(image * np.float32(full_scale / 255.0) + np.float32(0.5)), 0, full_scale)
+    return np.rint(levels * np.float32(65535.0 / full_scale)).astype(np.uint16)
+
+
+def _camera_psf(image: np.ndarray, sigma: float, halo: float, halo_sigma: float) -> np.ndarray:
+    """The camera lens PSF: a Gaussian of ``sigma`` px, plus a fraction ``halo`` of
+    the light in a wide Gaussian of ``halo_sigma`` px (scatter)."""
+    if sigma > 0:
+        image = cv2.GaussianBlur(image, (0, 0), sigma)
+    if halo > 0:
+        image = (1.0 - halo) * image + halo * cv2.GaussianBlur(image, (0, 0), halo_sigma)
+    return image.astype(np.float32, copy=False)
+
+
+def _disc_spread(sigma_samples: float) -> np.ndarray:
+    """Line spread of a uniform disc whose 1-D variance is ``sigma_samples``² (radius
+    2 sigma): ``sqrt(r² - x²)``, normalised, sampled at integer offsets."""
+    radius = 2.0 * sigma_samples
+    x = np.arange(-math.ceil(radius), math.ceil(radius) + 1, dtype=np.float64)
+    # integrate the semicircle over each sample's width for small radii
+    fine = x[:, None] + (np.arange(8) + 0.5)[None, :] / 8 - 0.5
+    kernel = np.sqrt(np.clip(radius * radius - fine * fine, 0, None)).sum(axis=1)
+    if kernel.sum() <= 0:
+        kernel = (x == 0).astype(np.float64)
+    return kernel / kernel.sum()
+
+
 @lru_cache(maxsize=128)
 def _profile_table(pattern: Pattern, projector_size: tuple[int, int], gamma: float,
-                   black: float = 0.0) -> np.ndarray:
+                   black: float = 0.0, psf: str = "gaussian") -> np.ndarray:
     """The projected profile of ``pattern`` along its axis, blurred at each level:
     (SIGMA_LEVELS, M) float32, column i at ``s = PROFILE_START + (i + 0.5) /
     PROFILE_RATE``. Values are held over each projector pixel, raised to ``gamma``,
-    lifted by the ``black`` level, 0 outside the projector frame, then blurred."""
+    lifted by the ``black`` level, 0 outside the projector frame, then blurred by a
+    Gaussian or (``psf="disc"``) a defocused lens's pillbox of the level's variance."""
     extent = projector_size[0] if pattern.axis == "u" else projector_size[1]
     rate, start = PROFILE_RATE, PROFILE_START
     m = (extent + 2 * PROFILE_MARGIN_PX) * rate
@@ -148,27 +229,35 @@ def _profile_table(pattern: Pattern, projector_size: tuple[int, int], gamma: flo
     table = np.empty((SIGMA_LEVELS, m), dtype=np.float32)
     for level in range(SIGMA_LEVELS):
         sigma = SIGMA0 * SIGMA_STEP ** level
-        table[level] = gaussian_filter1d(values, sigma * rate, mode="constant", truncate=4.0)
+        if psf == "disc":
+            table[level] = convolve1d(values, _disc_spread(sigma * rate), mode="constant")
+        else:
+            table[level] = gaussian_filter1d(values, sigma * rate, mode="constant", truncate=4.0)
     return table
 
 
 def render_capture(scene: Scene, rig: Rig, patterns: list[Pattern] | None = None,
-                   seed: int = 0, calibration: Rig | None = None) -> Capture:
+                   seed: int = 0, calibration: Rig | None = None,
+                   imaging: ImagingModel | None = None) -> Capture:
     """A complete capture of ``scene``: every camera's images for ``patterns`` (default:
     :func:`~packscan.capture.patterns.default_sequence` of the projector), the scene's truth,
     and the rig's true calibration — or ``calibration``'s devices (e.g.
-    :func:`~packscan.sim.rig.perturbed_rig`: what a real calibration would report)."""
+    :func:`~packscan.sim.rig.perturbed_rig`: what a real calibration would report),
+    through the imaging model ``imaging`` (default: the rig's optics alone)."""
     if patterns is None:
         patterns = default_sequence(rig.projector.size)
-    renderer = SceneRenderer(scene, rig, seed)
+    renderer = SceneRenderer(scene, rig, seed, imaging)
     images = {cam.name: renderer.images(ci, list(patterns)) for ci, cam in enumerate(rig.cameras)}
     info = {"seed": int(seed), "scene": scene.name, "calibration": "true" if calibration is None
             else "perturbed"}
-    return _capture(calibration or rig, list(patterns), images, scene.truth(), info)
+    if not renderer.imaging.is_default:
+        info["imaging"] = renderer.imaging.to_json()
+    return _capture(calibration or rig, list(patterns), images, scene.truth(), info,
+                    optics=renderer.rig.optics, declared_gamma=renderer.declared_gamma)
 
 
 def render_moving_capture(scenes: list[Scene], rig: Rig, patterns: list[Pattern] | None = None,
-                          seed: int = 0) -> Capture:
+                          seed: int = 0, imaging: ImagingModel | None = None) -> Capture:
     """A capture whose i-th image of every camera shows ``scenes[i]`` — the part where
     the moving belt has carried it when pattern i is exposed (see
     :meth:`~packscan.sim.conveyor.Conveyor.scenes_during`). Geometry is cast once per
@@ -180,12 +269,13 @@ def render_moving_capture(scenes: list[Scene], rig: Rig, patterns: list[Pattern]
         raise ValueError(f"moving capture: {len(scenes)} scenes for {len(patterns)} patterns")
     stacks: dict[str, list[np.ndarray]] = {cam.name: [] for cam in rig.cameras}
     for i, (scene, pattern) in enumerate(zip(scenes, patterns)):
-        renderer = SceneRenderer(scene, rig, seed)
+        renderer = SceneRenderer(scene, rig, seed, imaging)
         for ci, cam in enumerate(rig.cameras):
             stacks[cam.name].append(renderer.image(ci, pattern, frame=i))
     return _capture(rig, list(patterns), {k: np.stack(v) for k, v in stacks.items()},
                     scenes[0].truth(), {"seed": int(seed), "scene": scenes[0].name,
-                                        "moved_mm": _moved(scenes[0], scenes[-1])})
+                                        "moved_mm": _moved(scenes[0], scenes[-1])},
+                    optics=renderer.rig.optics, declared_gamma=renderer.declared_gamma)
 
 
 def _moved(first: Scene, last: Scene) -> list[float | None]:
@@ -200,13 +290,19 @@ def _moved(first: Scene, last: Scene) -> list[float | None]:
             for a, b in zip(first.placements, later)]
 
 
-def _capture(rig: Rig, patterns: list[Pattern], images: dict, truth: dict, info: dict) -> Capture:
+def _capture(rig: Rig, patterns: list[Pattern], images: dict, truth: dict, info: dict,
+             optics=None, declared_gamma: float | None = None) -> Capture:
+    """The capture of rendered ``images``: ``rig``'s devices, the projector declaring
+    ``declared_gamma`` (default: the optics' gamma), the rendering ``optics`` (default:
+    the rig's) recorded under ``simulator``."""
+    optics = optics or rig.optics
+    gamma = optics.projector_gamma if declared_gamma is None else declared_gamma
     cameras = [replace(cam, image_paths=[f"{cam.name}/{i:03d}.png" for i in range(len(patterns))])
                for cam in rig.cameras]
     if set(images) != {c.name for c in cameras}:
         raise ValueError("capture: the calibration's cameras differ from the rendering rig's")
-    projector = replace(rig.projector, gamma=rig.optics.projector_gamma)
-    optics = {k: (float(v) if isinstance(v, float) else v) for k, v in asdict(rig.optics).items()}
+    projector = replace(rig.projector, gamma=float(gamma))
+    optics = {k: (float(v) if isinstance(v, float) else v) for k, v in asdict(optics).items()}
     return Capture(projector=projector, cameras=cameras, patterns=patterns, belt=True,
                    calibrated=True, truth=truth, images=images,
                    extra={"simulator": {**info, "optics": optics}})
