@@ -1,6 +1,6 @@
 """Accuracy on captures from Mitsuba 3, beside the own simulator on the same scenes.
 
-``python -m tests.bench.bench_mitsuba [--out DIR] [--scenes a,b] [--spp N] [--quick]``
+``python -m tests.bench.bench_mitsuba [--out DIR | --captures DIR] [--scenes a,b] [--spp N] [--quick]``
 (``make bench-mitsuba`` installs Mitsuba and runs it; a few minutes per capture).
 
 1. Checks Mitsuba's pixel conventions against the capture contract before trusting
@@ -14,7 +14,9 @@
    perspective sensor has none) and prints, as ``bench_scenes`` does, the side
    errors, their bias, box and object volume errors and U95 coverage, then the same
    figures of the own simulator's imaging models on the same scenes and station.
-   ``--out DIR`` also writes each capture as a ``packscan-capture/1`` folder.
+   ``--out DIR`` also writes each capture as a ``packscan-capture/1`` folder;
+   ``--captures DIR`` measures the folders an earlier ``--out`` wrote instead of
+   rendering again.
 """
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from packscan.capture import write_capture
+from packscan.capture import read_capture, write_capture
 from packscan.capture.patterns import FlatPattern, default_sequence
 from packscan.sim import IMAGING_MODELS, Placement, Scene, build_rig, product, render_capture, scene_by_name
 from packscan.sim.lens import project
@@ -121,6 +123,7 @@ def check_conventions(settings) -> None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m tests.bench.bench_mitsuba")
     parser.add_argument("--out", help="write each Mitsuba capture into this folder")
+    parser.add_argument("--captures", help="measure the captures an earlier --out wrote here")
     parser.add_argument("--scenes", default=",".join(SCENES))
     parser.add_argument("--spp", type=int, default=16)
     parser.add_argument("--quick", action="store_true", help="the convention checks only")
@@ -133,7 +136,8 @@ def main(argv: list[str] | None = None) -> None:
         return
     settings = MitsubaSettings(spp=args.spp)
     print(f"Mitsuba {mi.__version__}, variant {mi.variant()}, {settings}")
-    check_conventions(settings)
+    if not args.captures:
+        check_conventions(settings)
     if args.quick:
         return
     from tests.bench.mitsuba_render import MitsubaRenderer
@@ -145,7 +149,10 @@ def main(argv: list[str] | None = None) -> None:
     for name in names:
         scene = SCENES[name]()
         start = time.perf_counter()
-        capture = MitsubaRenderer(scene, rig, settings).render_capture(patterns, seed=1)
+        if args.captures:
+            capture = read_capture(f"{args.captures}/{name}")
+        else:
+            capture = MitsubaRenderer(scene, rig, settings).render_capture(patterns, seed=1)
         took = time.perf_counter() - start
         if args.out:
             write_capture(f"{args.out}/{name}", capture, overwrite=True)

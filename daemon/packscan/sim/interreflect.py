@@ -5,8 +5,8 @@ wall, each with the fringes it shows itself: where such light is strong the deco
 phase is pulled towards the other surface's. This module adds that light, by virtual
 point lights (VPLs, Keller 1997):
 
-- **lights**: samples of the lit surfaces near the objects: a grid on the belt
-  (``BELT_SPACING_MM``) and area-uniform samples of every object's mesh
+- **lights**: samples of the lit surfaces near the objects: grids on the belt,
+  finer near the objects' footprints (``BELT_BANDS``), and area-uniform samples of every object's mesh
   (``OBJECT_SPACING_MM``), each lit directly by the projector (in its frame, facing
   it, no shadow), carrying the flux ``albedo · E / E0 · area`` (E0: full white at the
   belt centre) and the pattern averaged over its patch's footprint on the projector;
@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
+from scipy.spatial import ConvexHull
 
 from ..capture.patterns import FlatPattern, Pattern, pattern_values
 from .cast import PixelGeometry, hit_surfaces, shadowed
@@ -38,7 +39,10 @@ from .rig import Rig
 from .scene import Scene
 
 OBJECT_SPACING_MM = 5.0
-BELT_SPACING_MM = 8.0
+# belt lights by distance from the objects' footprints: (band's outer edge mm, grid
+# spacing mm); the light a wall's foot gets comes from within a few times its height
+# above the belt, so the grid is fine there
+BELT_BANDS = ((8.0, 1.0), (24.0, 2.5), (math.inf, 8.0))
 RECEIVERS_MAX = 20000       # coarse receivers per camera (sets the grid step)
 FOOTPRINT_SAMPLES = 8       # pattern samples across a light's projector footprint
 UP = 0.999                  # normals with z above this face straight up
@@ -87,23 +91,60 @@ def _mesh_samples(mesh, spacing: float, rng: np.random.Generator):
     return points, normals
 
 
+def _footprint_distance(xy: np.ndarray, placements) -> np.ndarray:
+    """Distance (n,) mm of belt points ``xy`` (n, 2) from the nearest object's
+    footprint (the convex hull of its mesh seen from above; 0 inside)."""
+    best = np.full(len(xy), np.inf)
+    for placement in placements:
+        v = placement.world_mesh().vertices[:, :2]
+        hull = v[ConvexHull(v).vertices]
+        a, b = hull, np.roll(hull, -1, axis=0)
+        ab = b - a
+        t = np.clip(np.einsum("pk,ek->pe", xy, ab) - np.einsum("ek,ek->e", a, ab), 0, None)
+        t = np.minimum(t / np.einsum("ek,ek->e", ab, ab), 1.0)
+        nearest = a[None] + t[..., None] * ab[None]
+        dist = np.linalg.norm(xy[:, None, :] - nearest, axis=2).min(axis=1)
+        # inside a counter-clockwise hull every edge has the point on its left
+        left = (ab[None, :, 0] * (xy[:, None, 1] - a[None, :, 1])
+                - ab[None, :, 1] * (xy[:, None, 0] - a[None, :, 0])) >= 0
+        best = np.minimum(best, np.where(left.all(axis=1), 0.0, dist))
+    return best
+
+
+def _belt_lights(scene: Scene, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Belt light positions (n, 3) and patch areas (n,) over the region ``lo``-``hi``
+    outside the footprints, each band of ``BELT_BANDS`` on its own grid."""
+    corners = np.concatenate([p.world_mesh().vertices[:, :2] for p in scene.placements])
+    foot_lo, foot_hi = corners.min(axis=0), corners.max(axis=0)
+    points, areas, inner = [], [], 0.0
+    for outer, spacing in BELT_BANDS:
+        a = lo[:2] if math.isinf(outer) else np.maximum(lo[:2], foot_lo - outer)
+        b = hi[:2] if math.isinf(outer) else np.minimum(hi[:2], foot_hi + outer)
+        gx, gy = np.meshgrid(np.arange(a[0], b[0], spacing) + spacing / 2,
+                             np.arange(a[1], b[1], spacing) + spacing / 2)
+        xy = np.column_stack([gx.ravel(), gy.ravel()])
+        d = _footprint_distance(xy, scene.placements)
+        keep = (d > 0) & (d >= inner) & (d < outer)   # under an object the belt is dark
+        points.append(np.column_stack([xy[keep], np.zeros(keep.sum())]))
+        areas.append(np.full(keep.sum(), spacing * spacing))
+        inner = outer
+    return np.concatenate(points), np.concatenate(areas)
+
+
 def _lights(rig: Rig, scene: Scene, raycaster, lo: np.ndarray, hi: np.ndarray) -> _Lights:
     proj = rig.projector
-    gx = np.arange(lo[0], hi[0], BELT_SPACING_MM) + BELT_SPACING_MM / 2
-    gy = np.arange(lo[1], hi[1], BELT_SPACING_MM) + BELT_SPACING_MM / 2
-    bx, by = np.meshgrid(gx, gy)
-    belt = np.column_stack([bx.ravel(), by.ravel(), np.zeros(bx.size)])
+    belt, belt_area = _belt_lights(scene, lo, hi)
     parts = [(belt, np.tile([0.0, 0.0, 1.0], (len(belt), 1)), scene.belt.albedo(belt.astype(np.float32)),
-              BELT_SPACING_MM ** 2, False)]
+              belt_area, False)]
     rng = np.random.default_rng(0xB0B)
     for placement in scene.placements:
         pts, nrm = _mesh_samples(placement.world_mesh(), OBJECT_SPACING_MM, rng)
         parts.append((pts, nrm, placement.texture().albedo(placement.to_local(pts)),
-                      OBJECT_SPACING_MM ** 2, True))
+                      np.full(len(pts), OBJECT_SPACING_MM ** 2), True))
     points = np.concatenate([p[0] for p in parts])
     normals = np.concatenate([p[1] for p in parts]).astype(np.float32)
     albedo = np.concatenate([p[2] for p in parts]).astype(np.float32)
-    area = np.concatenate([np.full(len(p[0]), p[3]) for p in parts])
+    area = np.concatenate([p[3] for p in parts])
     on_object = np.concatenate([np.full(len(p[0]), p[4]) for p in parts])
     centre = proj.centre_world()
     to_proj = (centre - points).astype(np.float32)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from packscan.sim import Placement, Scene, default_rig, product, render_capture, scene_by_name
+from packscan.sim import Placement, Scene, default_rig, imaging_model, product, render_capture, scene_by_name
 
 # name -> scene; few full-size renders (about 1-4 s each): boxes from 50 to 450 mm at
 # several yaws, a cylinder, a handle.
@@ -86,5 +86,7 @@ SCENES = {
 
 
 @lru_cache(maxsize=None)
-def capture_of(name: str, cameras: int = 1, seed: int = 0):
-    return render_capture(SCENES[name](), default_rig(cameras), seed=seed)
+def capture_of(name: str, cameras: int = 1, seed: int = 0, model: str = "today"):
+    """The capture of a fixed scene through a named imaging model
+    (``packscan.sim.IMAGING_MODELS``; "today": the rig's optics alone)."""
+    return render_capture(SCENES[name](), default_rig(cameras), seed=seed, imaging=imaging_model(model))

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from measure_checks import assert_sides_within as _assert_sides_within
+from measure_checks import check_box, check_handle_box, check_upright_cylinder
 from measure_scenes import capture_of
 
 from packscan.errors import PackscanError
@@ -22,45 +24,19 @@ def _measured(name: str, cameras: int = 1, seed: int = 0):
     return m, _truth(capture), m.to_json()["box"]
 
 
-def _assert_sides_within(box: dict, truth_box: dict, limit_mm: float) -> None:
-    for key in ("length", "width", "height"):
-        assert abs(box[key] - truth_box[key]) <= limit_mm, (key, box[key], truth_box[key])
-
-
 @pytest.mark.parametrize("name", BOXES)
 def test_box_dimensions_and_volumes(name):
-    m, truth, box = _measured(name)
-    _assert_sides_within(box, truth["box"], 1.0)
-    for key in ("length", "width", "height"):   # the expanded uncertainty covers the error
-        assert abs(box[key] - truth["box"][key]) <= m.uncertainty.to_json()[key] + 0.1
-    assert box["volume"] == pytest.approx(truth["box"]["volume"], rel=0.01)
-    assert m.volume == pytest.approx(truth["volume"], rel=0.01)
-    yaw_error = (box["yaw_deg"] - truth["box"]["yaw_deg"] + 45.0) % 90.0 - 45.0
-    assert abs(yaw_error) < 0.5
-    assert m.box.contains(m.points, tolerance=0.5).mean() > 0.999
-    assert m.box.contains(m.points, tolerance=1.0).all()
+    check_box(*_measured(name))
 
 
 def test_upright_cylinder_volume_and_box():
     """A rim seen all round: the disc's radius comes from its sampled area (unbiased),
     not from the outermost samples (+0.6 mm)."""
-    capture = capture_of("tin")
-    m = measure_capture(capture)
-    truth = _truth(capture)
-    assert m.volume == pytest.approx(truth["volume"], rel=0.01)
-    box = m.to_json()["box"]
-    _assert_sides_within(box, truth["box"], 0.3)
-    assert box["volume"] == pytest.approx(truth["box"]["volume"], rel=0.01)
+    check_upright_cylinder(*_measured("tin"))
 
 
 def test_handle_is_inside_the_cuboid():
-    m, truth, box = _measured("handle_box")
-    assert abs(box["height"] - truth["box"]["height"]) <= 1.0  # the handle's top, not the lid
-    assert m.box.contains(m.points, tolerance=0.5).mean() > 0.999
-    assert m.box.contains(m.points, tolerance=1.0).all()
-    handle = m.points[m.points[:, 2] > truth["dims"]["height"] + 5]
-    assert len(handle) > 500 and m.box.contains(handle, tolerance=0.5).all()
-    assert m.volume == pytest.approx(truth["volume"], rel=0.01)
+    check_handle_box(*_measured("handle_box"))
 
 
 def test_a_handle_shadow_reaching_the_lid_edge_is_part_of_the_footprint():
