@@ -236,7 +236,7 @@ class MitsubaRenderer:
                 image = self.radiance(ci, pattern, seed=seed * 1000 + k)
                 if self.settings.psf_px > 0:
                     image = cv2.GaussianBlur(image, (0, 0), self.settings.psf_px)
-                frames.append(quantise(image, optics, (seed, ci, k)))
+                frames.append(quantise(image, optics, (seed, ci, k), full_scale=True))
             images[cam.name] = np.stack(frames)
         cameras = [replace(cam, image_paths=[f"{cam.name}/{i:03d}.png" for i in range(len(patterns))])
                    for cam in self.rig.cameras]

@@ -14,7 +14,8 @@ falls in the image and how fringes read there:
 - a projector response off the gamma that the capture declares (``gamma_error``);
 - one diffuse inter-reflection between the belt and the objects
   (:mod:`packscan.sim.interreflect`);
-- vignetting, exposure, ambient light, shot and read noise, 8- or 10-bit output.
+- vignetting, exposure, ambient light, shot and read noise, 8- or 10-bit output
+  (16-bit PNG, the sensor's counts as they are or scaled to full scale).
 
 ``None`` fields keep the rig's optics; :data:`IMAGING_MODELS` holds named models,
 :func:`draw_imaging_model` a random one from realistic ranges. The default model is
@@ -30,6 +31,7 @@ from ..errors import PackscanError
 from .rig import Optics
 
 PROJECTOR_PSFS = ("gaussian", "disc")
+SIXTEEN_BIT = ("raw", "full")
 _OPTICS_OVERRIDES = ("camera_blur_px", "projector_defocus_px", "projector_focus_mm",
                      "projector_aperture_mm", "vignetting_power", "exposure_dn", "ambient",
                      "full_well_e", "read_noise_dn", "bit_depth")
@@ -52,8 +54,10 @@ class ImagingModel:
     - ``interreflection``: strength of one diffuse bounce between belt and objects
       (1: Lambertian surfaces; 0: off).
     - ``vignetting_power``, ``exposure_dn``, ``ambient``, ``full_well_e``,
-      ``read_noise_dn``, ``bit_depth`` (8 or 10; 10-bit images are 16-bit PNG at
-      full scale): as in :class:`~packscan.sim.rig.Optics`.
+      ``read_noise_dn``, ``bit_depth``: as in :class:`~packscan.sim.rig.Optics`;
+      ``sixteen_bit``: how a deeper sensor's counts sit in its 16-bit PNG: ``raw``
+      (0 .. 2^bits - 1, as the rig's optics alone render them) or ``full`` (scaled to
+      0 .. 65535, the PNG sample-depth scaling; what the decoder's thresholds expect).
     """
 
     name: str = "today"
@@ -74,6 +78,7 @@ class ImagingModel:
     full_well_e: float | None = None
     read_noise_dn: float | None = None
     bit_depth: int | None = None
+    sixteen_bit: str = "raw"
 
     def __post_init__(self):
         if self.projector_psf not in PROJECTOR_PSFS:
@@ -81,6 +86,9 @@ class ImagingModel:
                                 f"one of {', '.join(PROJECTOR_PSFS)}")
         if not 1 <= int(self.supersample) <= 8:
             raise PackscanError(f"imaging model {self.name!r}: supersample {self.supersample}: 1..8")
+        if self.sixteen_bit not in SIXTEEN_BIT:
+            raise PackscanError(f"imaging model {self.name!r}: sixteen_bit {self.sixteen_bit!r}: "
+                                f"one of {', '.join(SIXTEEN_BIT)}")
         if self.bit_depth not in (None, 8, 10, 12):
             raise PackscanError(f"imaging model {self.name!r}: bit_depth {self.bit_depth}: 8, 10 or 12")
 
@@ -123,7 +131,8 @@ IMAGING_MODELS: dict[str, ImagingModel] = {
     "sharp": ImagingModel(
         name="sharp", camera_blur_px=0.3, supersample=4, projector_defocus_px=0.4,
         projector_focus_mm=700.0, projector_aperture_mm=4.0, gamma_error=0.2, interreflection=1.0,
-        vignetting_power=4.0, exposure_dn=220.0, full_well_e=10000.0, read_noise_dn=0.5, bit_depth=10),
+        vignetting_power=4.0, exposure_dn=220.0, full_well_e=10000.0, read_noise_dn=0.5, bit_depth=10,
+        sixteen_bit="full"),
     "soft": ImagingModel(
         name="soft", camera_blur_px=1.5, psf_halo=0.02, supersample=4, projector_defocus_px=0.8,
         projector_focus_mm=620.0, projector_aperture_mm=12.0, projector_psf="disc", gamma_error=-0.2,
@@ -150,7 +159,8 @@ def draw_imaging_model(rng: np.random.Generator, name: str = "random") -> Imagin
     600-800 mm from it growing with an aperture of 3-12 mm (Gaussian or pillbox),
     declared gamma 1 (a quarter of the time 2.2) off by up to ±0.2, inter-reflection
     at 0.5-1 of Lambertian, vignetting cos^2-cos^5, exposure 120-230 DN, ambient
-    1-6 %, full well 3000-12000 e-, read noise 0.4-2.5 DN, 8 or 10 bits."""
+    1-6 %, full well 3000-12000 e-, read noise 0.4-2.5 DN, 8 or 10 bits (10: 16-bit
+    PNG at full scale)."""
     u = rng.uniform
     return ImagingModel(
         name=name, camera_blur_px=u(0.3, 1.5), psf_halo=u(0.0, 0.03), supersample=4,
@@ -159,4 +169,4 @@ def draw_imaging_model(rng: np.random.Generator, name: str = "random") -> Imagin
         declared_gamma=2.2 if rng.random() < 0.25 else 1.0, gamma_error=u(-0.2, 0.2),
         interreflection=u(0.5, 1.0), vignetting_power=u(2.0, 5.0), exposure_dn=u(120.0, 230.0),
         ambient=u(0.01, 0.06), full_well_e=u(3000.0, 12000.0), read_noise_dn=u(0.4, 2.5),
-        bit_depth=int(rng.choice([8, 10])))
+        bit_depth=int(rng.choice([8, 10])), sixteen_bit="full")

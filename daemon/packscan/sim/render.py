@@ -92,21 +92,17 @@ class SceneRenderer:
         """The area-integrated edge pixels of a camera (None: one ray per pixel)."""
         if self.imaging.supersample <= 1:
             return None
-        if camera_index not in self._edges:
-            self._edges[camera_index] = sample_edges(self.rig, camera_index, self.scene, self._raycaster,
-                                                     self._parts, self.geometry(camera_index),
-                                                     int(self.imaging.supersample))
-        return self._edges[camera_index]
+        return _once(self._edges, camera_index, lambda: sample_edges(
+            self.rig, camera_index, self.scene, self._raycaster, self._parts, self.geometry(camera_index),
+            int(self.imaging.supersample)))
 
     def bounce(self, camera_index: int) -> OneBounce | None:
         """The one-bounce inter-reflection of a camera's view (None: off)."""
         if self.imaging.interreflection <= 0:
             return None
-        if camera_index not in self._bounce:
-            self._bounce[camera_index] = OneBounce(self.rig, camera_index, self.scene, self._raycaster,
-                                                   self._parts, self._boxes, self.geometry(camera_index),
-                                                   self.imaging.interreflection)
-        return self._bounce[camera_index]
+        return _once(self._bounce, camera_index, lambda: OneBounce(
+            self.rig, camera_index, self.scene, self._raycaster, self._parts, self._boxes,
+            self.geometry(camera_index), self.imaging.interreflection))
 
     # ------------------------------------------------------------------ images
     def expected(self, camera_index: int, pattern: Pattern) -> np.ndarray:
@@ -143,18 +139,20 @@ class SceneRenderer:
         if frame is None:
             frame = self._frames.get(camera_index, 0)
             self._frames[camera_index] = frame + 1
-        return quantise(self.expected(camera_index, pattern), self.rig.optics, (self.seed, camera_index, frame))
+        return quantise(self.expected(camera_index, pattern), self.rig.optics, (self.seed, camera_index, frame),
+                        self.imaging.sixteen_bit == "full")
 
     def images(self, camera_index: int, patterns: list[Pattern]) -> np.ndarray:
         """A stack (n, H, W) of frames, one per pattern, in order."""
         return np.stack([self.image(camera_index, p) for p in patterns])
 
 
-def quantise(image: np.ndarray, optics, seed: tuple[int, ...]) -> np.ndarray:
+def quantise(image: np.ndarray, optics, seed: tuple[int, ...], full_scale: bool = False) -> np.ndarray:
     """A sensor's frame of a noise-free image (H, W) float32 in DN of the 8-bit scale:
     shot noise (Gaussian, variance = signal electrons at ``optics.full_well_e`` per
-    255 DN) + read noise, then saturation and rounding to ``optics.bit_depth`` bits
-    (uint8, or uint16 at full scale). OpenCV's generator (seeded by ``seed``) is 3-4x
+    255 DN) + read noise, then saturation and rounding to ``optics.bit_depth`` bits:
+    uint8, or uint16 holding the sensor's counts (0 .. 2^bits - 1), or with
+    ``full_scale`` those counts scaled to 0 .. 65535. OpenCV's generator (seeded by ``seed``) is 3-4x
     faster than numpy's for the million normals a frame needs."""
     noise = np.empty(image.shape, np.float32)
     cv2.setRNGSeed(int(np.random.SeedSequence(seed).generate_state(1)[0] & 0x7FFFFFFF))
@@ -169,21 +167,30 @@ def quantise(image: np.ndarray, optics, seed: tuple[int, ...]) -> np.ndarray:
         noise += np.float32(0.5)
         np.clip(noise, 0, 255, out=noise)
         return noise.astype(np.uint8)
-    return _sixteen_bit(noise, optics.bit_depth)
+    return _sixteen_bit(noise, optics.bit_depth, full_scale)
+
+
+def _once(store: dict, key, make):
+    """``store[key]``, made by ``make()`` the first time."""
+    if key not in store:
+        store[key] = make()
+    return store[key]
 
 
 def _black_level(optics) -> float:
     return 1.0 / float(optics.projector_contrast)
 
 
-def _sixteen_bit(image: np.ndarray, bits: int) -> np.ndarray:
-    """A ``bits``-deep sensor's values (the 8-bit scale in, float32) as 16-bit PNG
-    samples at full scale: rounded to the sensor's levels, then scaled by
-    65535 / (2^bits - 1) (the PNG specification's sample-depth scaling), so that the
-    sensor's full scale is 65535 as a reader of 16-bit images expects."""
-    full_scale = (1 << bits) - 1
-    levels = np.clip(np.floor(image * np.float32(full_scale / 255.0) + np.float32(0.5)), 0, full_scale)
-    return np.rint(levels * np.float32(65535.0 / full_scale)).astype(np.uint16)
+def _sixteen_bit(image: np.ndarray, bits: int, full_scale: bool) -> np.ndarray:
+    """A ``bits``-deep sensor's counts (from the 8-bit scale, float32) as uint16:
+    rounded to its levels and, with ``full_scale``, scaled by 65535 / (2^bits - 1)
+    (the PNG specification's sample-depth scaling), which is what the decoder's
+    16-bit thresholds (8-bit ones x 257) expect."""
+    top = (1 << bits) - 1
+    levels = np.clip(np.floor(image * np.float32(top / 255.0) + np.float32(0.5)), 0, top)
+    if full_scale:
+        levels = np.rint(levels * np.float32(65535.0 / top))
+    return levels.astype(np.uint16)
 
 
 def _camera_psf(image: np.ndarray, sigma: float, halo: float, halo_sigma: float) -> np.ndarray:

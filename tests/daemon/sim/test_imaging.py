@@ -55,13 +55,13 @@ def test_a_projector_off_its_declared_gamma_shows_its_true_response():
     assert a.extra["simulator"]["optics"]["projector_gamma"] == pytest.approx(1.2)
 
 
-def test_ten_bit_images_are_sixteen_bit_at_full_scale_and_decode_as_eight_bit_ones():
+def test_ten_bit_images_at_full_scale_decode_as_eight_bit_ones():
     rig = sim.default_rig().scaled_cameras(0.25)
     belt = sim.scene_by_name("belt")
     valid = {}
     for bits in (8, 10):
         capture = sim.render_capture(belt, rig, seed=3, imaging=sim.ImagingModel(name=f"b{bits}", bit_depth=bits,
-                                                                               exposure_dn=500.0))
+                                                                               exposure_dn=500.0, sixteen_bit="full"))
         images = capture.images["cam0"]
         assert images.dtype == (np.uint8 if bits == 8 else np.uint16)
         white = images[[i for i, p in enumerate(capture.patterns) if getattr(p, "kind", "") == "white"][0]]
@@ -99,13 +99,15 @@ def test_random_models_stay_in_their_ranges_and_repeat_for_a_seed():
     assert draws[0] == draws[1]
     for m in (sim.draw_imaging_model(np.random.default_rng(s)) for s in range(40)):
         assert 0.3 <= m.camera_blur_px <= 1.5 and abs(m.gamma_error) <= 0.2 and m.supersample == 4
-        assert m.bit_depth in (8, 10) and m.projector_psf in ("gaussian", "disc")
+        assert m.bit_depth in (8, 10) and m.projector_psf in ("gaussian", "disc") and m.sixteen_bit == "full"
         assert 600 <= m.projector_focus_mm <= 800 and 0.5 <= m.interreflection <= 1.0
 
 
 def test_a_bad_model_is_refused_in_one_line():
     with pytest.raises(PackscanError, match="projector_psf 'square'"):
         sim.ImagingModel(name="bad", projector_psf="square")
+    with pytest.raises(PackscanError, match="sixteen_bit 'msb'"):
+        sim.ImagingModel(name="bad", sixteen_bit="msb")
     with pytest.raises(PackscanError, match="unknown keys colour"):
         sim.imaging.imaging_model_from_dict({"colour": 1})
     with pytest.raises(PackscanError, match="imaging model 'nope': unknown"):
