@@ -1,8 +1,9 @@
 """Accuracy on random simulated scenes across imaging models, per product type.
 
-``python -m tests.bench.bench_scenes [N] [SEED] [--models a,b] [--cameras 1,2]``
+``python -m tests.bench.bench_scenes [N] [SEED] [--models a,b] [--cameras 1,2] [--types t,u]``
 (default 12 scenes, seed 21, every named model of ``packscan.sim.IMAGING_MODELS`` plus
-``random``: a model drawn per scene by ``draw_imaging_model``; one and two cameras).
+``random``: a model drawn per scene by ``draw_imaging_model``; one and two cameras;
+``--types box`` keeps only the random scenes of those product types, N of them).
 The same random products, poses and labels (``random_scene``) are rendered through
 each model and measured. Per model and type: the mean signed error of the length and
 width (bias) and of the height beside their ranges, box and object volume errors
@@ -45,13 +46,16 @@ def errors(capture) -> dict:
             "covered": [abs(side[i]) <= unc[k] for i, k in enumerate(SIDES)]}
 
 
-def survey(n: int, seed: int, cameras: int, model_name: str) -> dict[str, list]:
-    """Errors per product type of ``n`` random scenes through one imaging model."""
+def survey(n: int, seed: int, cameras: int, model_name: str, types: set[str] | None = None) -> dict[str, list]:
+    """Errors per product type of ``n`` random scenes (of ``types`` only, when given)
+    through one imaging model."""
     rng, draws = np.random.default_rng(seed), np.random.default_rng(seed + 1000)
     rig, fits = default_rig(cameras), default_rig(2)   # poses that suit both stations
     found = defaultdict(list)
     for k in range(n):
         scene = random_scene(rng, rig=fits)
+        while types and scene.placements[0].product.type not in types:
+            scene = random_scene(rng, rig=fits)
         model = draw_imaging_model(draws, f"random{k}") if model_name == "random" else IMAGING_MODELS[model_name]
         capture = render_capture(scene, rig, seed=k + 1, imaging=model)
         found[scene.placements[0].product.type].append(errors(capture))
@@ -104,6 +108,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("seed", nargs="?", type=int, default=21)
     parser.add_argument("--models", default=",".join(list(IMAGING_MODELS) + ["random"]))
     parser.add_argument("--cameras", default="1,2")
+    parser.add_argument("--types", help="only random scenes of these product types")
     args = parser.parse_args(argv or [])
     models = args.models.split(",")
     unknown = [m for m in models if m not in IMAGING_MODELS and m != "random"]
@@ -116,7 +121,8 @@ def main(argv: list[str] | None = None) -> None:
     for cameras in (int(c) for c in args.cameras.split(",")):
         every = []
         for model in models:
-            every += report(survey(args.n, args.seed, cameras, model), f"{cameras} camera(s), model {model}")
+            types = set(args.types.split(",")) if args.types else None
+            every += report(survey(args.n, args.seed, cameras, model, types), f"{cameras} camera(s), model {model}")
         if every:
             covered = np.array([r["covered"] for r in every])
             print(f"{cameras} camera(s), all models: U95 covers {covered.sum()}/{covered.size} sides "
