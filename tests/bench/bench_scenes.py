@@ -63,14 +63,22 @@ def survey(n: int, seed: int, cameras: int, model_name: str, types: set[str] | N
 
 
 def _box_figures(runs: list[dict]) -> str:
-    """The issue's box side figures over the sides of boxes within 50-450 mm."""
+    """The issue's box side figures over the sides of boxes within 50-450 mm (the
+    bias of the length and width apart from the height's: edges and heights err
+    differently)."""
     lo, hi = BOX_SIDE_RANGE_MM
-    e = np.array([err for r in runs for err, true in zip(r["side"], r["true_side"]) if lo <= true <= hi])
-    if not len(e):
+    sides = [(err, i) for r in runs for i, (err, true) in enumerate(zip(r["side"], r["true_side"]))
+             if lo <= true <= hi]
+    if not sides:
         return "no box sides in range"
+    e = np.array([err for err, _ in sides])
+    lw = np.array([err for err, i in sides if i < 2])
+    h = np.array([err for err, i in sides if i == 2])
     a = np.abs(e)
-    return (f"{len(e)} sides: bias {e.mean():+.2f} mm (target ±0.2), |e| <= 0.5 on {100 * (a <= 0.5).mean():.0f} % "
-            f"(target 95), p95 {np.percentile(a, 95):.2f}, max {a.max():.2f} mm (target 1.0)")
+    bias_h = f"{h.mean():+.2f}" if len(h) else "-"
+    return (f"{len(e)} sides: bias L/W {lw.mean():+.2f}, H {bias_h} mm (target ±0.2), |e| <= 0.5 on "
+            f"{100 * (a <= 0.5).mean():.0f} % (target 95), p95 {np.percentile(a, 95):.2f}, max {a.max():.2f} mm "
+            f"(target 1.0)")
 
 
 def report(found: dict[str, list], label: str) -> list[dict]:
