@@ -75,8 +75,8 @@ def _box_figures(runs: list[dict]) -> str:
     lw = np.array([err for err, i in sides if i < 2])
     h = np.array([err for err, i in sides if i == 2])
     a = np.abs(e)
-    bias_h = f"{h.mean():+.2f}" if len(h) else "-"
-    return (f"{len(e)} sides: bias L/W {lw.mean():+.2f}, H {bias_h} mm (target ±0.2), |e| <= 0.5 on "
+    bias_lw, bias_h = (f"{x.mean():+.2f}" if len(x) else "-" for x in (lw, h))
+    return (f"{len(e)} sides: bias L/W {bias_lw}, H {bias_h} mm (target ±0.2), |e| <= 0.5 on "
             f"{100 * (a <= 0.5).mean():.0f} % (target 95), p95 {np.percentile(a, 95):.2f}, max {a.max():.2f} mm "
             f"(target 1.0)")
 
