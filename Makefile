@@ -13,7 +13,7 @@ STAMPS := $(ROOT)/.stamps
 APT_PACKAGES := python3 python3-venv python3-dev build-essential cmake ninja-build \
 	pkg-config libcmocka-dev gcc-arm-none-eabi libnewlib-arm-none-eabi \
 	qemu-system-arm clang libclang-rt-14-dev libusb-1.0-0 libgl1 libgomp1 \
-	mbpoll sqlite3 socat stm32flash openocd systemd
+	mbpoll sqlite3 socat stm32flash openocd systemd chromium chromium-driver
 
 .PHONY: help setup apt venv run test test-python bench fuzz soak clean
 help:
@@ -22,7 +22,7 @@ help:
 	@echo "make bench  - benchmarks (figures printed, never asserted)"
 	@echo "make fuzz   - longer fuzz runs"
 
-setup: apt venv
+setup: apt venv web-assets
 
 # Installs only what is missing, so a second run costs a dpkg query.
 apt: $(STAMPS)/apt
@@ -40,6 +40,16 @@ $(VENV)/.installed: daemon/pyproject.toml $(STAMPS)/apt
 	@test -x $(PY) || python3 -m venv $(VENV)
 	@$(PY) -m pip install -q --upgrade pip
 	@$(PY) -m pip install -q -e 'daemon[test]'
+	@touch $@
+
+# The web interface's front-end packages (charts), from npm at the versions of the
+# committed package-lock.json; node_modules/ is never committed.
+WEB_ASSETS := daemon/packscan/web/assets
+.PHONY: web-assets
+web-assets: $(WEB_ASSETS)/node_modules/.installed
+$(WEB_ASSETS)/node_modules/.installed: $(WEB_ASSETS)/package.json $(WEB_ASSETS)/package-lock.json
+	@command -v npm >/dev/null || { echo "web-assets: npm not found (Node.js with npm installs the web interface's chart package)"; exit 1; }
+	@cd $(WEB_ASSETS) && npm ci --omit=dev --no-audit --no-fund --omit-lockfile-registry-resolved --loglevel=error
 	@touch $@
 
 include firmware/firmware.mk

@@ -34,7 +34,7 @@ def set_key(text: str, section: str, key: str, value: str) -> str:
 
 def sim_config(tmp_path: Path, **changes: str) -> Path:
     """config/sim.toml, with absolute paths, a free Modbus port, data in ``tmp_path``,
-    no built-in PLC client, and ``changes`` ("section.key" -> TOML value) applied."""
+    no built-in PLC client, no web interface (on a free port when turned on), and ``changes`` ("section.key" -> TOML value) applied."""
     text = SIM_TOML.read_text()
     text = set_key(text, "trigger_board", "program", f'"{POSIX_BINARY}"')
     text = set_key(text, "trigger_board", "elf", f'"{FIRMWARE_ELF}"')
@@ -43,6 +43,8 @@ def sim_config(tmp_path: Path, **changes: str) -> Path:
     text = set_key(text, "plc", "port", "0")
     text = set_key(text, "sim.plc_client", "enabled", "false")
     text = set_key(text, "cameras", "frame_timeout_ms", "10000")  # a loaded machine renders slowly
+    text = set_key(text, "web", "enabled", "false")  # the web tests turn it on
+    text = set_key(text, "web", "port", "0")
     for dotted, value in changes.items():
         section, key = dotted.rsplit(".", 1)
         text = set_key(text, section, key, value)

@@ -137,6 +137,14 @@ def _handler(args) -> int:
 
     def build(config):
         line = build_line(config, plc_sim=not args.no_plc_sim, parts=parts, on_part=show)
+        if config["web"]["enabled"]:
+            from ..web.bridge import WebBridge
+            from ..web.settings import WebSettings
+            from ..web.view import station_view
+
+            line.companions.append(WebBridge(WebSettings.from_config(config), station_view(config),
+                                             reload=daemon.reload,
+                                             counters=lambda: (daemon.reloads_ok, daemon.reloads_refused)))
         if faults.active:
             FaultInjector(line, faults, daemon=daemon, config_path=config_path).install()
         return line

@@ -7,11 +7,9 @@ place, with a comment saying when and from which capture.
 from __future__ import annotations
 
 import json
-from datetime import datetime, timezone
 
 from ..capture import read_capture
-from ..compliance.measurement import v0_from_measurement
-from ..config.recipes import load_recipes, teach_v0
+from ..config.teach import teach_from_measurement
 from ..errors import PackscanError
 from .judge import DEFAULT_RECIPES
 
@@ -24,20 +22,6 @@ def measure_for_teach(capture_path: str) -> dict:
         raise PackscanError("teach: the measuring engine (packscan.measure.measure_capture) "
                             "is not available in this build") from None
     return measure_capture(read_capture(capture_path)).to_json()
-
-
-def teach_from_measurement(recipes: str, sku: str, measurement: dict, source: str,
-                           product: int | None = None, when: datetime | None = None) -> dict:
-    """Store V0 from a measurement dict into recipe ``sku``; returns what was written."""
-    v0, u_v0 = v0_from_measurement(measurement, load_recipes(recipes).options.dimensions)
-    when = when or datetime.now(timezone.utc)
-    box = measurement["box"]
-    what = (f"{source} (box {box['length']:.1f} x {box['width']:.1f} x {box['height']:.1f} mm"
-            + (", no uncertainty stated)" if u_v0 is None else ")"))
-    index = teach_v0(recipes, sku, v0, u_v0, what, when, product)
-    return {"sku": sku, "product": index + 1, "v0_mm3": round(v0, 1),
-            "v0_uncertainty_mm3": None if u_v0 is None else round(u_v0, 1),
-            "taught": when.isoformat(timespec="seconds"), "source": source}
 
 
 def handler(args) -> int:

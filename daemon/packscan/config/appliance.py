@@ -123,6 +123,7 @@ def appliance_schema() -> Section:
     from ..inject.plan import FAULTS_SCHEMA
     from ..plc import PLC_SCHEMA
     from ..sim import CONVEYOR_SCHEMA, RIG_SCHEMA
+    from ..web.settings import WEB_SCHEMA
 
     sim = Section({"rig": RIG_SCHEMA, "conveyor": CONVEYOR_SCHEMA, **SIM_OWN_KEYS},
                   doc="the simulated line (with appliance.simulated = true)", optional=True)
@@ -142,12 +143,14 @@ def appliance_schema() -> Section:
         "logging": LOGGING_SCHEMA,
         "sim": sim,
         "faults": FAULTS_SCHEMA,
+        "web": WEB_SCHEMA,
     })
 
 
 #: (section, key) of every path, resolved against the config file's folder
 PATH_KEYS = (("trigger_board", "program"), ("trigger_board", "elf"), ("recipes", "file"),
-             ("calibration", "file"), ("storage", "data_dir"), ("verify", "record_file"))
+             ("calibration", "file"), ("storage", "data_dir"), ("verify", "record_file"),
+             ("web", "tls_cert"), ("web", "tls_key"))
 
 
 def cross_check(cfg: dict) -> list[str]:
@@ -206,6 +209,7 @@ def cross_check(cfg: dict) -> list[str]:
         err.append("verify.reference_mm: missing (required with verify.required = true: "
                    "[length, width, height] mm of the reference box)")
     err += _plc_problems(cfg["plc"])
+    err += _web_problems(cfg)
     err += _measure_option_problems(cfg["measure"]["options"])
     return err
 
@@ -215,6 +219,16 @@ def _plc_problems(table: dict) -> list[str]:
 
     try:
         PlcConfig.from_table(table, "")
+    except ConfigError as problems:
+        return [e.removeprefix(": ") for e in problems.errors]
+    return []
+
+
+def _web_problems(cfg: dict) -> list[str]:
+    from ..web.settings import WebSettings
+
+    try:
+        WebSettings.from_config({**cfg, "_file": ""})
     except ConfigError as problems:
         return [e.removeprefix(": ") for e in problems.errors]
     return []

@@ -125,6 +125,8 @@ class InspectionCycle:
         self.stall_timeout = stall_timeout
         self.on_result: list[Callable[[PartResult], None]] = []
         self.on_state: list[Callable[[bool, int], None]] = []
+        #: ``(code, raised, message)`` when a fault is raised or cleared (the fault log)
+        self.on_fault: list[Callable[[int, bool, str], None]] = []
         self._pending: asyncio.Queue[Trigger] = asyncio.Queue()
         self._ordered: collections.deque[tuple[Trigger, asyncio.Future]] = collections.deque()
         self._has_work = asyncio.Event()  # set by submit, cleared by the presenter
@@ -221,9 +223,12 @@ class InspectionCycle:
     def set_fault(self, code: int, message: str = "") -> None:
         """Raise a fault (kept until :meth:`clear_fault`, or for part faults until
         ``fault_clear_parts`` good parts in a row at the stage that failed)."""
-        if code and code not in self._faults:
+        new = bool(code) and code not in self._faults
+        if new:
             log.error("fault %d raised: %s", code, message)
         self._faults.raise_fault(code)
+        if new:
+            self._fault_changed(code, True, message)
         self._publish_state()
 
     def clear_fault(self, code: int | None = None, why: str = "cleared") -> None:
@@ -232,7 +237,20 @@ class InspectionCycle:
             if active in self._faults:
                 log.warning("fault %d %s", active, why)
                 self._faults.clear(active)
+                self._fault_changed(active, False, why)
         self._publish_state()
+
+    def _fault_changed(self, code: int, raised: bool, message: str) -> None:
+        for callback in self.on_fault:
+            try:
+                callback(code, raised, message)
+            except Exception:  # a listener must not break fault handling
+                log.exception("fault listener failed")
+
+    @property
+    def active_faults(self) -> list[int]:
+        """Every active FAULT_CODE, earliest raised first."""
+        return self._faults.active()
 
     def _part_fault(self, stage: str, code: int, message: str) -> None:
         self._good_in_row[stage] = 0

@@ -65,7 +65,8 @@ class Line:
         cyc = cfg["cycle"]
         self.pool = MeasurementPool(cyc["measure_pool"], cyc["measure_workers"],
                                     MeasureOptions.from_table(cfg["measure"]["options"]),
-                                    cyc["measure_timeout_ms"] / 1000.0)
+                                    cyc["measure_timeout_ms"] / 1000.0,
+                                    preview=cfg.get("web", {}).get("enabled", False))
         self.cycle = InspectionCycle(
             acquire=acquisition.acquire, measure=self.pool.measure, judge=self.judge,
             present=self.present, max_in_flight=cyc["max_in_flight"],
@@ -80,6 +81,9 @@ class Line:
         self.plc_client: SimulatedPlc | None = None
         self._plc_sim = plc_sim and self.simulated and cfg["sim"]["plc_client"]["enabled"]
         self._tasks: list[asyncio.Task] = []
+        #: what runs beside the line (the web interface's bridge): ``async start(line)``
+        #: after the line is up, ``async stop()`` before it stops
+        self.companions: list = []
         self._done = asyncio.Event()
         self._photo_eye_parts: list = []
         self.results_seen = 0
@@ -122,8 +126,15 @@ class Line:
             self._tasks.append(asyncio.create_task(self._feed(), name="conveyor"))
         for task in self._tasks:
             task.add_done_callback(_report_crash)
+        for companion in self.companions:
+            await companion.start(self)
 
     async def stop(self) -> None:
+        for companion in self.companions:
+            try:
+                await companion.stop()
+            except Exception as err:  # noqa: BLE001 - a companion must not keep the line up
+                log.error("stopping %s: %s", type(companion).__name__, err)
         await self.verifier.stop()
         for task in self._tasks:
             task.cancel()

@@ -14,12 +14,15 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from ..capture import write_capture
 from .cycle import PartResult
 
 log = logging.getLogger("packscan.station.recording")
 
 REJECT_VERDICTS = (2, 3, 4)
+PREVIEW_NAME = "preview.npz"  # beside a kept capture's capture.json
 
 
 def result_record(result: PartResult) -> dict:
@@ -43,6 +46,10 @@ def result_record(result: PartResult) -> dict:
         "cycle_ms": result.cycle_ms, "device_state": result.device_state,
         "fault_code": result.fault_code, "source": t.source,
     }
+    if result.verdict:  # the whole verdict object, for the part's page
+        record["verdict_json"] = result.verdict
+    if box:
+        record["box"] = box
     if result.message:
         record["message"] = result.message
     if result.truth:
@@ -78,6 +85,11 @@ class Recorder:
             if result.truth is not None and capture.truth is None:
                 capture.truth = result.truth
             write_capture(folder / "capture", capture)
+            preview = (result.measurement or {}).get("preview")
+            if preview is not None:  # the part page's height map and 3D view
+                np.savez_compressed(folder / "capture" / PREVIEW_NAME, height=preview["height"],
+                                    origin=np.asarray(preview["origin"]), cell=preview["cell"],
+                                    cloud=preview["cloud"])
             if self.store.keep_capture(folder / "capture", row_id, move=True) is not None:
                 self.kept += 1
         except Exception as err:  # a full disk must not cost the result, only the capture

@@ -96,15 +96,17 @@ class StationVerifier:
                 await asyncio.gather(task, return_exceptions=True)
         self._task = self._run_task = None
 
-    def request(self) -> None:
-        """The PLC raised VERIFY_REQUEST (called inside the Modbus request: never blocks).
-        A request while a check runs is ignored (that check's outcome answers it)."""
+    def request(self, by: str = "the PLC (VERIFY_REQUEST)") -> bool:
+        """The PLC raised VERIFY_REQUEST (called inside the Modbus request: never blocks),
+        or ``by`` someone else (the web interface's user). A request while a check runs is
+        ignored (that check's outcome answers it): False then."""
         if self.running or (self._run_task is not None and not self._run_task.done()):
-            log.info("self-check requested by the PLC while one is running: ignored")
-            return
-        log.info("self-check requested by the PLC (VERIFY_REQUEST)")
-        self._run_task = asyncio.get_running_loop().create_task(self.run("PLC request"),
-                                                                name="self-check run")
+            log.info("self-check requested by %s while one is running: ignored", by)
+            return False
+        log.info("self-check requested by %s", by)
+        why = "PLC request" if by.startswith("the PLC") else f"request by {by}"
+        self._run_task = asyncio.get_running_loop().create_task(self.run(why), name="self-check run")
+        return True
 
     async def _keep_fresh(self) -> None:
         while True:

@@ -29,15 +29,21 @@ def _warm_up() -> int:
     return os.getpid()
 
 
-def measure_in_worker(capture, options) -> tuple[str, Any]:
+def measure_in_worker(capture, options, preview: bool = False) -> tuple[str, Any]:
     """Runs in a worker: ``("ok", measurement dict)`` or ``("not_found" | "error",
-    one-line message)``. Never raises, so a worker's exception types need not pickle."""
+    one-line message)``. Never raises, so a worker's exception types need not pickle.
+    With ``preview`` the dict also has ``preview`` (:func:`~.preview.part_preview`)."""
     try:
         from ..errors import PackscanError
         from ..measure import measure_capture
+        from .preview import part_preview
 
         try:
-            return "ok", measure_capture(capture, options).to_json()
+            measurement = measure_capture(capture, options)
+            out = measurement.to_json()
+            if preview:
+                out["preview"] = part_preview(measurement.points, out["box"])
+            return "ok", out
         except PackscanError as err:
             return ("not_found" if _is_not_found(err) else "error"), str(err)
     except Exception as err:  # noqa: BLE001 - reported as one line, never a traceback
@@ -56,8 +62,9 @@ class MeasurementPool:
     with reasons ("object_not_found",) or ("device_fault",)."""
 
     def __init__(self, kind: str = "process", workers: int = 2, options: Any = None,
-                 timeout: float = 10.0):
+                 timeout: float = 10.0, preview: bool = False):
         self.kind, self.workers, self.options, self.timeout = kind, workers, options, timeout
+        self.preview = preview  # the web interface's picture data (:mod:`.preview`) too
         if kind == "process":  # one core per worker: no BLAS/OpenMP thread pools competing
             for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
                 os.environ.setdefault(name, "1")
@@ -82,7 +89,8 @@ class MeasurementPool:
             raise CycleFault("measurement pool not started")
         loop = asyncio.get_running_loop()
         try:
-            job = loop.run_in_executor(self._executor, measure_in_worker, capture, self.options)
+            job = loop.run_in_executor(self._executor, measure_in_worker, capture, self.options,
+                                       self.preview)
             status, value = await asyncio.wait_for(job, self.timeout)
         except asyncio.TimeoutError:
             self.restart(f"a measurement took longer than {self.timeout:g} s")
