@@ -14,7 +14,10 @@
     $("rate").textContent = num(s.parts_per_min, 1);
     $("presented").textContent = (s.presented === undefined || s.presented === null) ? "–" : s.presented;
   }
+  let held = false;  // "Hold": the operator looks at a part while the line goes on
   function showPart(p) {
+    if (held) { return; }
+    $("recipe").textContent = p.sku || "–";
     $("part").dataset.seq = p.seq;
     $("part-id").textContent = p.part_id + " (seq " + p.seq + ")";
     $("verdict").textContent = p.verdict;
@@ -41,5 +44,10 @@
     source.addEventListener("part", (e) => showPart(JSON.parse(e.data)));
     source.onerror = () => { $("mode").textContent = "NO LINK"; $("mode").dataset.mode = "NO LINK"; };
   }
+  $("hold").addEventListener("click", () => {
+    held = !held;
+    $("hold").textContent = held ? "Show new parts" : "Hold this part";
+    $("hold").setAttribute("aria-pressed", String(held));
+  });
   connect();
 })();
