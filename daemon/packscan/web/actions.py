@@ -13,7 +13,7 @@ from aiohttp import web
 from ..config.teach import teach_from_measurement
 from ..errors import PackscanError
 from ..store.history import FIGURES
-from .app import BadRequest, ctx_of, forbidden
+from .app import KEY_USER, BadRequest, ctx_of, forbidden
 from .explain import VERDICT_WORDS
 from .pages import _int, result_filter
 
@@ -24,7 +24,7 @@ CSV_COLUMNS = ("id", "time_utc", "part_id", "sequence", "recipe", "verdict", "ve
 async def _audited_permission(request: web.Request, permission: str, action: str, detail: dict) -> str:
     """The user's name when allowed; else the refusal is audited and 403 raised."""
     ctx = ctx_of(request)
-    user = request["user"]
+    user = request[KEY_USER]
     if not user.can(permission):
         await ctx.db(ctx.audit.record, user.name or "-", action, {**detail, "refused": f"role {user.role}"}, False)
         who = f"{user.name} ({user.role})" if user.name else "not logged in (operator)"

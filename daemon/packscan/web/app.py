@@ -45,6 +45,8 @@ CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline';
 
 KEY_SETTINGS = web.AppKey("settings", WebSettings)
 KEY_CTX = web.AppKey("ctx", object)
+KEY_USER = web.RequestKey("user", object)
+KEY_SESSION = web.RequestKey("session", object)
 
 
 class Context:
@@ -94,8 +96,8 @@ class Context:
             self.hub.answers.pop(rid, None)
 
     def render(self, request: web.Request, name: str, status: int = 200, **values) -> web.Response:
-        user = request.get("user", ANONYMOUS)
-        session = request.get("session")
+        user = request.get(KEY_USER, ANONYMOUS)
+        session = request.get(KEY_SESSION)
         page = self.templates.get_template(name).render(
             user=user, csrf=session.csrf if session else "", station=self.view.get("station", "packscan"),
             path=request.path, flash=request.query.get("m", ""), fmt=_fmt, when=_when, duration=_duration, **values)
@@ -149,8 +151,8 @@ def forbidden(text: str) -> web.HTTPForbidden:
 async def security(request: web.Request, handler):
     ctx = ctx_of(request)
     session = await ctx.db(ctx.accounts.session, request.cookies.get(SESSION_COOKIE))
-    request["session"] = session
-    request["user"] = session.user if session else ANONYMOUS
+    request[KEY_SESSION] = session
+    request[KEY_USER] = session.user if session else ANONYMOUS
     public = request.path in ("/login", "/health") or request.path.startswith(("/static/", "/vendor/"))
     if session is None and not ctx.settings.open_view and not public:
         raise web.HTTPSeeOther("/login")
@@ -163,7 +165,7 @@ async def security(request: web.Request, handler):
                 given = (await request.post()).get("csrf")
             if session is None or not csrf_ok(session.csrf, given):
                 log.warning("web: %s %s refused: no valid CSRF token (user %s, %s)", request.method,
-                            request.path, request["user"].name or "-", request.remote)
+                            request.path, request[KEY_USER].name or "-", request.remote)
                 raise forbidden("missing or wrong CSRF token (reload the page and try again)")
     response = await handler(request)
     _headers(response, ctx.settings)
@@ -200,7 +202,7 @@ async def one_line_errors(request: web.Request, handler):
 
 
 def require(request: web.Request, permission: str) -> None:
-    user = request["user"]
+    user = request[KEY_USER]
     if not user.can(permission):
         who = f"{user.name} ({user.role})" if user.name else "not logged in (operator)"
         raise forbidden(f"{who} may not {permission}")
@@ -240,7 +242,7 @@ async def login(request: web.Request) -> web.Response:
 
 async def logout(request: web.Request) -> web.Response:
     ctx = ctx_of(request)
-    session = request["session"]
+    session = request[KEY_SESSION]
     if session is not None:
         await ctx.db(ctx.accounts.logout, session)
         await ctx.db(ctx.audit.record, session.user.name, "logout", {})

@@ -18,7 +18,7 @@ from ..errors import PackscanError
 from ..station.recording import PREVIEW_NAME
 from ..store.history import Filter
 from . import stats as st
-from .app import BadRequest, ctx_of, require
+from .app import KEY_USER, BadRequest, ctx_of, require
 from .explain import VERDICT_WORDS, fault_row, why
 from .render import gray_png, height_map_png
 from .view import calibration_pictures
@@ -249,7 +249,7 @@ async def users(request: web.Request) -> web.Response:
 
 async def audit(request: web.Request) -> web.Response:
     ctx = ctx_of(request)
-    user = request["user"]
+    user = request[KEY_USER]
     if not (user.can("users") or user.can("signoff")):
         require(request, "users")
     page = _int(request.query.get("page"), "page", 1) or 1
