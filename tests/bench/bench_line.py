@@ -27,11 +27,16 @@ import time
 from pathlib import Path
 
 from packscan.station.build import build_line, load_config
+from packscan.web.bridge import WebBridge
+from packscan.web.settings import WebSettings
+from packscan.web.view import station_view
 from tests.system.simline import POSIX_BINARY, sim_config
+from tests.system.webdriver import CHROMIUM, chromium
 
 SUSTAINED_RATE = 120.0
 SUSTAINED_PARTS = 80
 CAPACITY_PARTS = 60
+BROWSERS = 5
 
 
 def percentile(values, q):
@@ -39,10 +44,16 @@ def percentile(values, q):
     return ordered[min(len(ordered) - 1, max(0, round(q / 100 * (len(ordered) - 1))))]
 
 
-async def run_line(path: Path, parts: int, timeout_s: float) -> dict:
+async def run_line(path: Path, parts: int, timeout_s: float, browsers: int = 0) -> dict:
     cfg = load_config(str(path))
     results = []
     line = build_line(cfg, plc_sim=True, parts=parts, on_part=lambda r, _: results.append(r))
+    drivers = []
+    if cfg["web"]["enabled"]:
+        bridge = WebBridge(WebSettings.from_config(cfg), station_view(cfg))
+        bridge.launch()  # the web process and its browsers are up before the first part
+        line.companions.append(bridge)
+        drivers = await asyncio.to_thread(open_live_pages, cfg, browsers)
     await line.start()
     try:
         await asyncio.wait_for(line.finished(), timeout_s)
@@ -50,8 +61,25 @@ async def run_line(path: Path, parts: int, timeout_s: float) -> dict:
         pass
     readings = list(line.plc_client.readings) if line.plc_client else []
     refused = line.plc.counters.refused_triggers
+    listening = sum(bool(d.execute_script("return document.getElementById('part').dataset.seq"))
+                    for d in drivers)
+    for d in drivers:
+        d.quit()
     await line.stop()
-    return {"results": results, "readings": readings, "refused": refused}
+    return {"results": results, "readings": readings, "refused": refused, "browsers": listening}
+
+
+def open_live_pages(cfg: dict, count: int) -> list:
+    """``count`` headless Chromium browsers on the live page (each its own process)."""
+    url_file = Path(cfg["storage"]["data_dir"]) / "web.url"
+    for _ in range(1200):
+        if url_file.is_file():
+            break
+        time.sleep(0.1)
+    drivers = [chromium() for _ in range(count)]
+    for d in drivers:
+        d.get(url_file.read_text().strip())
+    return drivers
 
 
 def figures(run: dict) -> dict:
@@ -107,23 +135,36 @@ def main() -> None:
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the "
           f"start (other work on the machine slows every figure); config/sim.toml with its SKUs; simulated PLC "
           f"polling every 5 ms")
+    with_browsers = Path(CHROMIUM).is_file()
     with tempfile.TemporaryDirectory(prefix="bench-line-") as tmp:
         tmp = Path(tmp)
         common = {"sim.plc_client.enabled": "true", "sim.plc_client.poll_ms": "5",
                   "logging.level": '"warning"'}
-        # 600 mm pitch keeps the neighbours out of the camera's 640 mm field
-        for sub in ("a", "b"):
-            (tmp / sub).mkdir()
-        sustained = sim_config(tmp / "a", **common,
-                               **{"sim.conveyor.rate_per_min": str(SUSTAINED_RATE),
-                                  "sim.conveyor.speed_mm_s": str(SUSTAINED_RATE * 10.0)})
-        start = time.perf_counter()
-        run = asyncio.run(run_line(sustained, SUSTAINED_PARTS, 60.0 * SUSTAINED_PARTS / SUSTAINED_RATE + 60))
-        report(f"sustained (conveyor at {SUSTAINED_RATE:.0f}/min)", figures(run))
-        print(f"  ({time.perf_counter() - start:.0f} s)")
-        capacity = sim_config(tmp / "b", **common,
-                              **{"sim.conveyor.rate_per_min": "300",
-                                 "sim.conveyor.speed_mm_s": "3000"})
-        run = asyncio.run(run_line(capacity, CAPACITY_PARTS, 120.0))
-        report("capacity (parts triggered as soon as READY)", figures(run))
-    print("targets: >= 120 parts/min sustained; p99 <= 300 ms without the simulated exposure")
+        # each pair of runs: without the web interface, then with it and BROWSERS browsers on
+        # the live page (the web process, its pictures and the browsers all share the cores)
+        variants = [("", {}, 0)] + ([(f" + web, {BROWSERS} browsers on the live page", {"web.enabled": "true"},
+                                      BROWSERS)] if with_browsers else [])
+        for label, web, browsers in variants:
+            # 600 mm pitch keeps the neighbours out of the camera's 640 mm field
+            folder = tmp / f"sustained{browsers}"
+            folder.mkdir()
+            sustained = sim_config(folder, **common, **web,
+                                   **{"sim.conveyor.rate_per_min": str(SUSTAINED_RATE),
+                                      "sim.conveyor.speed_mm_s": str(SUSTAINED_RATE * 10.0)})
+            start = time.perf_counter()
+            run = asyncio.run(run_line(sustained, SUSTAINED_PARTS, 60.0 * SUSTAINED_PARTS / SUSTAINED_RATE + 90,
+                                       browsers))
+            report(f"sustained (conveyor at {SUSTAINED_RATE:.0f}/min){label}", figures(run))
+            shown = f"; {run['browsers']} of {browsers} browsers showed parts" if browsers else ""
+            print(f"  ({time.perf_counter() - start:.0f} s{shown})")
+            folder = tmp / f"capacity{browsers}"
+            folder.mkdir()
+            capacity = sim_config(folder, **common, **web,
+                                  **{"sim.conveyor.rate_per_min": "300",
+                                     "sim.conveyor.speed_mm_s": "3000"})
+            run = asyncio.run(run_line(capacity, CAPACITY_PARTS, 150.0, browsers))
+            report(f"capacity (parts triggered as soon as READY){label}", figures(run))
+        if not with_browsers:
+            print("  (the runs with browsers need Debian chromium and chromium-driver: make setup)")
+    print("targets: >= 120 parts/min sustained; p99 <= 300 ms without the simulated exposure; with "
+          f"{BROWSERS} browsers on the live page p99 and parts/min within noise of the runs without them")

@@ -111,12 +111,14 @@ class WebBridge:
         self._process_started = 0.0
 
     # ------------------------------------------------------------------ life cycle
-    async def start(self, line) -> None:
-        from .process import serve  # the web process's entry; aiohttp is loaded only there
+    def launch(self) -> None:
+        """Start the web process now, before the line (else :meth:`start` does)."""
+        if self._process is None:
+            self._start_process()
 
+    async def start(self, line) -> None:
         self.line = line
-        self._serve = serve
-        self._start_process()
+        self.launch()
         line.cycle.on_result.append(self._on_result)
         line.cycle.on_fault.append(self._on_fault)
         self._reloads_seen = self._counters()
@@ -126,7 +128,9 @@ class WebBridge:
                        asyncio.create_task(self._request_loop(), name="web requests")]
 
     def _start_process(self) -> None:
-        self._process = self._ctx.Process(target=self._serve, name="packscan-web", daemon=True,
+        from .process import serve  # the web process's entry; aiohttp is loaded only there
+
+        self._process = self._ctx.Process(target=serve, name="packscan-web", daemon=True,
                                           args=(self.settings, self.view, self._to_web, self._from_web))
         self._process.start()
         self._process_started = time.monotonic()
