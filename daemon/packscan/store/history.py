@@ -49,10 +49,11 @@ class Filter:
 
 @dataclass(frozen=True)
 class FigureTable:
-    """Columns of a range of results for statistics: ``time`` float64 (n,) unix s,
+    """Columns of a range of results for statistics: ``id`` int64 (n,) row ids, ``time`` float64 (n,) unix s,
     ``sku`` (n,) str, ``verdict`` int64 (n,), ``figures`` {name: float64 (n,), NaN where
     a result has none} for every name of :data:`FIGURES`."""
 
+    id: np.ndarray
     time: np.ndarray
     sku: np.ndarray
     verdict: np.ndarray
@@ -60,6 +61,15 @@ class FigureTable:
 
     def __len__(self) -> int:
         return len(self.time)
+
+    def where(self, mask: np.ndarray) -> "FigureTable":
+        return FigureTable(self.id[mask], self.time[mask], self.sku[mask], self.verdict[mask],
+                           {k: v[mask] for k, v in self.figures.items()})
+
+    @staticmethod
+    def join(parts: list["FigureTable"]) -> "FigureTable":
+        return FigureTable(*(np.concatenate([getattr(p, k) for p in parts]) for k in ("id", "time", "sku", "verdict")),
+                           {k: np.concatenate([p.figures[k] for p in parts]) for k in FIGURES})
 
 
 class History:
@@ -135,19 +145,26 @@ class History:
             yield [self._as_dict(r) for r in rows]
             last = rows[-1][0]
 
-    def figure_table(self, flt: Filter) -> FigureTable:
+    def figure_table(self, flt: Filter = Filter(), after_id: int = 0, limit: int | None = None) -> FigureTable:
+        """The statistics' columns of the results matching ``flt`` with id > ``after_id``
+        (the newest ``limit`` of them when given), oldest first."""
         where, params = flt.where()
+        where += (" AND " if where else " WHERE ") + "id > ?"
         picks = ", ".join(f"json_extract(figures, '$.{name}')" for name in FIGURES)
-        rows = self._rows(f"SELECT time_unix, recipe, verdict, {picks} FROM results{where} ORDER BY id",
-                          params)
+        order = "ORDER BY id DESC LIMIT ?" if limit else "ORDER BY id"
+        rows = self._rows(f"SELECT id, time_unix, recipe, verdict, {picks} FROM results{where} {order}",
+                          params + [after_id] + ([int(limit)] if limit else []))
+        if limit:
+            rows.reverse()
         if not rows:
             empty = np.zeros(0)
-            return FigureTable(empty, np.zeros(0, dtype=object), empty.astype(np.int64),
+            return FigureTable(empty.astype(np.int64), empty, np.zeros(0, dtype=object), empty.astype(np.int64),
                                {name: empty for name in FIGURES})
         cols = list(zip(*rows))
-        figures = {name: np.array(cols[3 + i], dtype=np.float64) for i, name in enumerate(FIGURES)}
-        return FigureTable(np.array(cols[0], dtype=np.float64), np.array(cols[1], dtype=object),
-                           np.array([-1 if v is None else v for v in cols[2]], dtype=np.int64), figures)
+        figures = {name: np.array(cols[4 + i], dtype=np.float64) for i, name in enumerate(FIGURES)}
+        return FigureTable(np.array(cols[0], dtype=np.int64), np.array(cols[1], dtype=np.float64),
+                           np.array([r or "" for r in cols[2]], dtype=object),
+                           np.array([-1 if v is None else v for v in cols[3]], dtype=np.int64), figures)
 
     @staticmethod
     def _as_dict(row) -> dict:

@@ -62,6 +62,7 @@ CREATE TABLE IF NOT EXISTS results (
   reasons TEXT, figures TEXT, cycle_ms REAL, device_state TEXT, fault_code INTEGER,
   source TEXT, extra TEXT, prev_hash TEXT NOT NULL, hash TEXT NOT NULL);
 CREATE INDEX IF NOT EXISTS results_time ON results(time_unix);
+CREATE INDEX IF NOT EXISTS results_recipe ON results(recipe, verdict);
 CREATE TABLE IF NOT EXISTS captures (
   result_id INTEGER PRIMARY KEY, folder TEXT NOT NULL, bytes INTEGER NOT NULL,
   kept_unix REAL NOT NULL);

@@ -26,6 +26,7 @@ from ..store.history import History
 from .audit import AuditTrail
 from .db import connect
 from .faultlog import FaultLog
+from .figcache import FigureCache
 from .live import LiveHub
 from .settings import WebSettings
 from .users import ANONYMOUS, Accounts, csrf_ok
@@ -62,6 +63,7 @@ class Context:
         self.audit = AuditTrail(self.conn, clock)
         self.faults = FaultLog(self.conn, clock)
         self.history = History(settings.data_dir)
+        self.figures = FigureCache(self.history)
         self.hub = LiveHub(audit=self.audit, faults=self.faults, view=view)
         self.templates = jinja2.Environment(loader=jinja2.FileSystemLoader(HERE / "templates"),
                                             autoescape=True, undefined=jinja2.StrictUndefined)

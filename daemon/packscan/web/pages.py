@@ -107,15 +107,15 @@ async def results(request: web.Request) -> web.Response:
     flt = result_filter(request.query)
     page = _int(request.query.get("page"), "page", 1) or 1
     size = ctx.settings.page_size
-    total, rows, skus = await ctx.results(_page, ctx.history, flt, (page - 1) * size, size)
+    total, rows, skus = await ctx.results(_page, ctx, flt, (page - 1) * size, size)
     args = {k: v for k, v in request.query.items() if k != "page" and v}
     return ctx.render(request, "results.html", rows=rows, total=total, page=page,
                       pages=max(1, -(-total // size)), query=args, qs=urlencode(args), skus=skus,
                       verdicts=VERDICT_WORDS)
 
 
-def _page(history, flt, offset, size):
-    return history.count(flt), history.page(flt, offset, size), history.skus()
+def _page(ctx, flt, offset, size):
+    return ctx.history.count(flt), ctx.history.page(flt, offset, size), ctx.figures.skus()
 
 
 async def part_page(request: web.Request) -> web.Response:
@@ -177,8 +177,7 @@ async def statistics(request: web.Request) -> web.Response:
     now = time.time()
     since = _time(q.get("since"), "since") or now - 7 * 86400
     until = _time(q.get("until"), "until")
-    flt = Filter(since=since, until=until)
-    table, skus = await ctx.results(lambda: (ctx.history.figure_table(flt), ctx.history.skus()))
+    table, skus = await ctx.results(lambda: (ctx.figures.table(since, until), ctx.figures.skus()))
     by_shift = q.get("by", "shift") != "sku"
     starts = ctx.settings.shift_minutes()
     groups = await asyncio.to_thread(st.group_stats, table, starts, by_shift)

@@ -87,6 +87,9 @@ async def _main(settings: WebSettings, view: dict, inbox, outbox) -> None:
     closed = await ctx.db(ctx.faults.close_left_open)
     if closed:
         log.info("web: %d fault(s) left open by the last run closed", closed)
+    warm = loop.run_in_executor(ctx.results_thread, ctx.figures.refresh)  # the statistics' columns, once
+    warm.add_done_callback(lambda f: f.cancelled() or f.exception() is None or
+                           log.warning("web: statistics cache: %s", f.exception()))
     runner = web.AppRunner(make_app(ctx), access_log=None, handle_signals=False)
     await runner.setup()
     try:

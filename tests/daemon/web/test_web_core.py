@@ -119,7 +119,7 @@ def test_cpk_is_one_sided_against_the_upper_limit():
     assert st.cpk_upper(40.0, 0.0, 46.0) is None
     rng = np.random.default_rng(3)
     ratio = rng.normal(25.0, 1.5, 200)
-    table = FigureTable(time=np.full(200, 1_800_000_000.0), sku=np.array(["A"] * 200, dtype=object),
+    table = FigureTable(id=np.arange(1, 201), time=np.full(200, 1_800_000_000.0), sku=np.array(["A"] * 200, dtype=object),
                         verdict=np.where(ratio > 30, 2, 1),
                         figures={n: (ratio if n == "void_ratio" else np.full(200, 30.0) if n == "void_limit"
                                      else rng.normal(100, 0.2, 200)) for n in FIGURES})
@@ -202,3 +202,21 @@ def test_the_preview_raster_holds_the_highest_point_per_cell():
     cell = preview["cell"]
     assert h[int((0.0 - y0) // cell), int((0.0 - x0) // cell)] == 30.0
     assert np.nanmax(h) == 30.0 and np.isfinite(h).sum() == 2 and len(preview["cloud"]) == 4
+
+
+def test_the_statistics_cache_reads_each_result_once_and_tops_up(tmp_path):
+    from packscan.web.figcache import FigureCache
+
+    def add(store, first, n):
+        for i in range(first, first + n):
+            store.append({"time": 1_800_000_000.0 + i, "recipe": "A", "verdict": 1,
+                          "figures": {"void_ratio": float(i)}})
+
+    store = ResultStore(tmp_path, clock=Clock())
+    add(store, 0, 10)
+    cache = FigureCache(History(tmp_path), max_rows=15)
+    assert len(cache.table()) == 10
+    add(store, 10, 10)  # 20 stored, 15 held: a range older than the cache is read directly
+    assert cache.table(since=1_800_000_012.0).figures["void_ratio"].tolist() == [12.0 + i for i in range(8)]
+    assert len(cache.table(since=1_800_000_000.0)) == 20 and cache.skus() == ["A"]
+    store.close()
