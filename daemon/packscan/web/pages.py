@@ -181,7 +181,8 @@ async def statistics(request: web.Request) -> web.Response:
     by_shift = q.get("by", "shift") != "sku"
     starts = ctx.settings.shift_minutes()
     groups = await asyncio.to_thread(st.group_stats, table, starts, by_shift)
-    counts = {s: int((table.sku == s).sum()) for s in set(table.sku.tolist())}
+    codes, names = st.factorize(table.sku)
+    counts = dict(zip(names, np.bincount(codes, minlength=len(names)).tolist())) if len(table) else {}
     sku = q.get("sku") or (max(counts, key=counts.get) if counts else None)
     chart = None
     if sku is not None:

@@ -90,31 +90,42 @@ def _utc_offset_s(t: float, tz) -> float:
     return moment.utcoffset().total_seconds()
 
 
+def factorize(values: np.ndarray) -> tuple[np.ndarray, list]:
+    """(int64 codes (n,), the distinct values in order of first appearance) — a dict
+    pass, many times faster than sorting strings with ``np.unique``."""
+    items = values.tolist()
+    index = {v: i for i, v in enumerate(dict.fromkeys(items))}
+    return np.fromiter(map(index.__getitem__, items), np.int64, len(items)), list(index)
+
+
 def group_stats(table: FigureTable, starts_min: list[int], by_shift: bool = True, tz=None) -> list[GroupStats]:
     """Statistics per SKU (and per day and shift with ``by_shift``), in time order of
     each group's first part."""
     if not len(table):
         return []
-    _, sku_code = np.unique(table.sku.astype(str), return_inverse=True)
-    keys = sku_code.astype(np.int64)
+    keys, _ = factorize(table.sku)
     if by_shift:
         days, shifts = shift_of(table.time, starts_min, tz)
         keys = (keys * 1_000_000 + (days - days.min())) * 16 + shifts
     _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    order = np.argsort(inverse, kind="stable")  # each group's rows together, in time order
+    ends = np.cumsum(np.bincount(inverse))
+    starts = ends - np.bincount(inverse)
     out = []
     for group in np.argsort(first):
-        mask = inverse == group
+        rows = order[starts[group]:ends[group]]
         i = first[group]
-        out.append(_one_group(table, mask, str(table.sku[i]), iso_day(days[i]) if by_shift else None,
+        out.append(_one_group(table, rows, str(table.sku[i]), iso_day(days[i]) if by_shift else None,
                               int(shifts[i]) if by_shift else None))
     return out
 
 
-def _one_group(table: FigureTable, mask: np.ndarray, sku: str, day, shift) -> GroupStats:
-    verdicts = table.verdict[mask]
+def _one_group(table: FigureTable, rows: np.ndarray, sku: str, day, shift) -> GroupStats:
+    """``rows``: the group's row indices."""
+    verdicts = table.verdict[rows]
     counts = {name: int((verdicts == code).sum()) for code, name in VERDICT_NAMES.items()}
-    spreads = {name: s for name, _, _ in DIMENSIONS if (s := spread(table.figures[name][mask])) is not None}
-    limits = table.figures["void_limit"][mask]
+    spreads = {name: s for name, _, _ in DIMENSIONS if (s := spread(table.figures[name][rows])) is not None}
+    limits = table.figures["void_limit"][rows]
     limits = limits[np.isfinite(limits)]
     limit = float(limits.min()) if len(limits) else None
     notes = []
@@ -125,7 +136,7 @@ def _one_group(table: FigureTable, mask: np.ndarray, sku: str, day, shift) -> Gr
     ratio = spreads.get("void_ratio")
     if limit is not None and ratio is not None and ratio.n >= MIN_CPK_PARTS:
         cpk = cpk_upper(ratio.mean, ratio.std, limit)
-    return GroupStats(sku, day, shift, counts, spreads, limit, cpk, int(mask.sum()), notes)
+    return GroupStats(sku, day, shift, counts, spreads, limit, cpk, len(rows), notes)
 
 
 def trend(times: np.ndarray, values: np.ndarray, buckets: int = 240) -> dict:
