@@ -53,6 +53,33 @@ def chromium():
     return webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
 
 
+def renice_browser(driver, niceness: int = 19) -> int:
+    """Lower the priority of a driver's chromedriver and every Chromium process under it
+    (the processes it starts later inherit it); returns how many were changed. For the
+    bench, where the browsers stand for panel PCs elsewhere but share the line's cores."""
+    root = driver.service.process.pid
+    parents = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            parents[int(stat.parent.name)] = int(fields[1])
+        except (OSError, ValueError, IndexError):
+            continue
+    tree, changed = {root}, 0
+    grew = True
+    while grew:
+        new = {pid for pid, parent in parents.items() if parent in tree} - tree
+        tree |= new
+        grew = bool(new)
+    for pid in tree:
+        try:
+            os.setpriority(os.PRIO_PROCESS, pid, niceness)
+            changed += 1
+        except OSError:
+            pass
+    return changed
+
+
 def packscan(*args: str, stdin: str | None = None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "packscan", *args], input=stdin, text=True,
                           capture_output=True, cwd=ROOT, timeout=120)
