@@ -181,3 +181,18 @@ def test_five_failed_logins_lock_the_account(browser, station, tmp_path):
     assert len(failed) == 6 and '"locked":true' in failed[4][2]
     with sqlite3.connect(station.data / "web.sqlite3") as conn:
         assert conn.execute("SELECT locked_until FROM users WHERE name = 'lockme'").fetchone()[0] > time.time()
+
+
+def test_maintenance_requests_the_self_check_and_its_picture_appears(browser, station, tmp_path):
+    from selenium.webdriver.common.by import By
+
+    log_in(browser, station.url, "maint")
+    browser.get(station.url + "station")
+    browser.find_element(By.ID, "verify-button").click()  # the form posts with the page's token
+    assert "self-check started" in browser.find_element(By.ID, "flash").text
+    wait(browser, lambda d: (d.refresh() or True) and d.find_elements(By.CSS_SELECTOR, "img[src='/station/verification.png']")
+         and d.execute_script("const i = document.querySelector(\"img[src='/station/verification.png']\");"
+                              "return i.complete && i.naturalWidth > 0;"), what="verification.png on the station page")
+    assert "passed" in browser.find_element(By.ID, "verify-record").text
+    keep_screenshot(browser, tmp_path / "web-station-verified.png")
+    assert [r[:2] for r in audit_rows(station, "verify_request")][-1] == ("maint", 1)
