@@ -65,3 +65,42 @@ def test_secrets_are_never_shown():
                       "plc": {"api_token": "s3cret", "host": "1.2.3.4"}, "_recipes": object()})
     assert shown == {"web": {"tls_key": "(hidden)", "tls_cert": "/etc/cert.pem", "port": 8080},
                      "plc": {"api_token": "(hidden)", "host": "1.2.3.4"}}
+
+
+async def teach_over_http(tmp_path, recipes) -> dict:
+    from packscan.web.live import LivePart
+
+    view = {"station": "test", "recipes_file": str(recipes),
+            "teachable": [{"sku": "PASTRY-6-2009", "index": 0, "products": 1}]}
+    ctx = Context(settings(tmp_path), view)
+    ctx.accounts.add("maint", "maintenance", "password-1")
+    ctx.hub.parts.append(LivePart(7, {"part_id": 31, "measurement": {
+        "box": {"length": 100.0, "width": 80.0, "height": 30.0, "volume": 240000.0},
+        "uncertainty": {"length": 0.5, "width": 0.5, "height": 0.5, "volume": 3000.0}}}, {}))
+    async with TestClient(TestServer(make_app(ctx))) as client:
+        token = re.search(r'name="csrf" value="([^"]+)"', await (await client.get("/login")).text()).group(1)
+        await client.post("/login", data={"user": "maint", "password": "password-1", "csrf": token})
+        csrf = re.search(r'data-csrf="([^"]+)"', await (await client.get("/")).text()).group(1)
+        taught = await client.post("/teach", data={"csrf": csrf, "sku": "PASTRY-6-2009", "seq": "7"},
+                                   allow_redirects=False)
+        unknown = await client.post("/teach", data={"csrf": csrf, "sku": "PASTRY-6-2009", "seq": "8"},
+                                    allow_redirects=False)
+        out = {"taught": taught.headers["Location"], "unknown": unknown.headers["Location"],
+               "audit": [(r["action"], r["ok"]) for r in ctx.audit.rows()]}
+    ctx.close()
+    return out
+
+
+def test_maintenance_teaches_v0_from_a_recent_part(tmp_path):
+    from pathlib import Path
+    from urllib.parse import unquote_plus
+
+    shipped = Path(__file__).resolve().parents[3] / "config" / "recipes.toml"
+    recipes = tmp_path / "recipes.toml"
+    recipes.write_text(shipped.read_text(encoding="utf-8"), encoding="utf-8")
+    out = asyncio.run(teach_over_http(tmp_path, recipes))
+    assert "taught PASTRY-6-2009: V0 240.0 cm3" in unquote_plus(out["taught"])
+    assert "no longer held" in unquote_plus(out["unknown"])
+    assert "taught" in recipes.read_text(encoding="utf-8") and "part 31 (seq 7) by web user maint" in \
+        recipes.read_text(encoding="utf-8")
+    assert out["audit"][:2] == [("teach", False), ("teach", True)]
