@@ -94,7 +94,7 @@ async def _main(settings: WebSettings, view: dict, inbox, outbox) -> None:
     await runner.setup()
     try:
         site = web.TCPSite(runner, settings.host, settings.port, ssl_context=ssl_context(settings),
-                           reuse_address=True)
+                           reuse_address=True, shutdown_timeout=2.0)  # event streams never end by themselves
         await site.start()
     except (OSError, ssl.SSLError) as err:
         log.error("web: cannot serve on %s:%d: %s", settings.host, settings.port, err)
