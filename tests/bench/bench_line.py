@@ -31,7 +31,7 @@ from packscan.web.bridge import WebBridge
 from packscan.web.settings import WebSettings
 from packscan.web.view import station_view
 from tests.system.simline import POSIX_BINARY, sim_config
-from tests.system.webdriver import CHROMIUM, chromium, renice_browser
+from tests.system.webdriver import CHROMIUM, chromium
 
 SUSTAINED_RATE = 120.0
 SUSTAINED_PARTS = 80
@@ -44,7 +44,7 @@ def percentile(values, q):
     return ordered[min(len(ordered) - 1, max(0, round(q / 100 * (len(ordered) - 1))))]
 
 
-async def run_line(path: Path, parts: int, timeout_s: float, browsers: int = 0, nice: int = 0) -> dict:
+async def run_line(path: Path, parts: int, timeout_s: float, browsers: int = 0, idle: bool = False) -> dict:
     cfg = load_config(str(path))
     results = []
     line = build_line(cfg, plc_sim=True, parts=parts, on_part=lambda r, _: results.append(r))
@@ -53,7 +53,7 @@ async def run_line(path: Path, parts: int, timeout_s: float, browsers: int = 0, 
         bridge = WebBridge(WebSettings.from_config(cfg), station_view(cfg))
         bridge.launch()  # the web process and its browsers are up before the first part
         line.companions.append(bridge)
-        drivers = await asyncio.to_thread(open_live_pages, cfg, browsers, nice)
+        drivers = await asyncio.to_thread(open_live_pages, cfg, browsers, idle)
     await line.start()
     try:
         await asyncio.wait_for(line.finished(), timeout_s)
@@ -69,18 +69,16 @@ async def run_line(path: Path, parts: int, timeout_s: float, browsers: int = 0, 
     return {"results": results, "readings": readings, "refused": refused, "browsers": listening}
 
 
-def open_live_pages(cfg: dict, count: int, nice: int = 0) -> list:
+def open_live_pages(cfg: dict, count: int, idle: bool = False) -> list:
     """``count`` headless Chromium browsers on the live page (each its own process),
-    at ``nice`` (0: the line's own priority)."""
+    in the SCHED_IDLE class with ``idle``."""
     url_file = Path(cfg["storage"]["data_dir"]) / "web.url"
     for _ in range(1200):
         if url_file.is_file():
             break
         time.sleep(0.1)
-    drivers = [chromium() for _ in range(count)]
+    drivers = [chromium(idle) for _ in range(count)]
     for d in drivers:
-        if nice:
-            renice_browser(d, nice)
         d.get(url_file.read_text().strip())
     return drivers
 
@@ -146,31 +144,33 @@ def main() -> None:
         # each pair of runs: without the web interface, then with it and BROWSERS browsers on
         # the live page (the web process, its pictures and the browsers all share the cores)
         # The browsers stand for panel PCs elsewhere on the network; here they share the
-        # line's 2 cores, so they run once at the lowest priority (as the web process runs
-        # at nice 10) and once at the line's own.
+        # line's 2 cores, so they run once in the SCHED_IDLE class (as the web process runs
+        # at nice 10) and once as Chromium sets itself (as root it raises some threads to
+        # nice -8, above the line).
         web = {"web.enabled": "true"}
-        variants = [("", {}, 0, 0)] + ([
-            (f" + web, {BROWSERS} browsers (nice 19) on the live page", web, BROWSERS, 19),
-            (f" + web, {BROWSERS} browsers (nice 0) on the live page", web, BROWSERS, 0)] if with_browsers else [])
-        for label, web, browsers, nice in variants:
+        variants = [("", {}, 0, False)] + ([
+            (f" + web, {BROWSERS} browsers (idle class) on the live page", web, BROWSERS, True),
+            (f" + web, {BROWSERS} browsers (Chromium's own priorities) on the live page", web, BROWSERS, False)]
+            if with_browsers else [])
+        for label, web, browsers, idle in variants:
             # 600 mm pitch keeps the neighbours out of the camera's 640 mm field
-            folder = tmp / f"sustained{browsers}-{nice}"
+            folder = tmp / f"sustained{browsers}-{idle}"
             folder.mkdir()
             sustained = sim_config(folder, **common, **web,
                                    **{"sim.conveyor.rate_per_min": str(SUSTAINED_RATE),
                                       "sim.conveyor.speed_mm_s": str(SUSTAINED_RATE * 10.0)})
             start = time.perf_counter()
             run = asyncio.run(run_line(sustained, SUSTAINED_PARTS, 60.0 * SUSTAINED_PARTS / SUSTAINED_RATE + 90,
-                                       browsers, nice))
+                                       browsers, idle))
             report(f"sustained (conveyor at {SUSTAINED_RATE:.0f}/min){label}", figures(run))
             shown = f"; {run['browsers']} of {browsers} browsers showed parts" if browsers else ""
             print(f"  ({time.perf_counter() - start:.0f} s{shown})")
-            folder = tmp / f"capacity{browsers}-{nice}"
+            folder = tmp / f"capacity{browsers}-{idle}"
             folder.mkdir()
             capacity = sim_config(folder, **common, **web,
                                   **{"sim.conveyor.rate_per_min": "300",
                                      "sim.conveyor.speed_mm_s": "3000"})
-            run = asyncio.run(run_line(capacity, CAPACITY_PARTS, 150.0, browsers, nice))
+            run = asyncio.run(run_line(capacity, CAPACITY_PARTS, 150.0, browsers, idle))
             report(f"capacity (parts triggered as soon as READY){label}", figures(run))
         if not with_browsers:
             print("  (the runs with browsers need Debian chromium and chromium-driver: make setup)")

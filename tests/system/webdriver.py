@@ -39,8 +39,15 @@ def need_browser() -> None:
         pytest.skip("selenium is not installed (daemon[test])")
 
 
-def chromium():
-    """A headless Chromium (Selenium WebDriver) with its own empty profile."""
+def _idle() -> None:
+    os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+
+
+def chromium(idle: bool = False):
+    """A headless Chromium (Selenium WebDriver) with its own empty profile. ``idle``: the
+    driver and every browser process and thread under it run in Linux's SCHED_IDLE
+    class (only on a core nothing else wants; Chromium, run as root, raises some of its
+    threads' priority above the line's otherwise)."""
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
@@ -50,34 +57,8 @@ def chromium():
         options.add_argument(flag)
     options.add_argument(f"--user-data-dir={tempfile.mkdtemp(prefix='packscan-chromium-')}")
     os.environ.setdefault("SE_OFFLINE", "true")  # Selenium Manager must not look for drivers online
-    return webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
-
-
-def renice_browser(driver, niceness: int = 19) -> int:
-    """Lower the priority of a driver's chromedriver and every Chromium process under it
-    (the processes it starts later inherit it); returns how many were changed. For the
-    bench, where the browsers stand for panel PCs elsewhere but share the line's cores."""
-    root = driver.service.process.pid
-    parents = {}
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-            parents[int(stat.parent.name)] = int(fields[1])
-        except (OSError, ValueError, IndexError):
-            continue
-    tree, changed = {root}, 0
-    grew = True
-    while grew:
-        new = {pid for pid, parent in parents.items() if parent in tree} - tree
-        tree |= new
-        grew = bool(new)
-    for pid in tree:
-        try:
-            os.setpriority(os.PRIO_PROCESS, pid, niceness)
-            changed += 1
-        except OSError:
-            pass
-    return changed
+    service = Service(CHROMEDRIVER, popen_kw={"preexec_fn": _idle} if idle else {})
+    return webdriver.Chrome(service=service, options=options)
 
 
 def packscan(*args: str, stdin: str | None = None) -> subprocess.CompletedProcess:
