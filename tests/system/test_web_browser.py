@@ -54,7 +54,11 @@ def log_in(driver, url: str, user: str, password: str = PASSWORD) -> None:
     driver.get(url + "login")
     driver.find_element(By.ID, "user").send_keys(user)
     driver.find_element(By.ID, "password").send_keys(password)
-    driver.find_element(By.ID, "login").click()
+    button = driver.find_element(By.ID, "login")
+    button.click()
+    from selenium.webdriver.support import expected_conditions
+
+    wait(driver, expected_conditions.staleness_of(button), 60.0, "the answer to the login")  # a new page
 
 
 def post(driver, path: str, fields: dict, with_token: bool = True) -> dict:
